@@ -1,0 +1,1 @@
+"""PyBullet world, Franka Panda, RGB-D cameras, motion planner and procedural assets."""

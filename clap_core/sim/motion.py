@@ -1,0 +1,223 @@
+"""Motion planning and execution for keyframe actions.
+
+A keyframe action is reached in three stages, as in RLBench: plan (IK on the grasp link from several
+seeds, then a collision-checked joint path, straight line first and RRT-Connect when blocked, or a
+straight Cartesian line when the action ignores collisions), execute by position control through the
+physics, then actuate the gripper. Failure is a returned status with a reason, never an exception.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pybullet as pb
+
+from .action import Action
+from .robot import HAND_LINK, HOME, Panda
+from .world import World
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    joint_step: float = 0.05  # rad, resolution of collision checking along a joint path
+    cartesian_step: float = 0.01  # m, spacing of IK waypoints on a straight Cartesian move
+    penetration_tolerance: float = 0.002  # m, contact deeper than this is a collision
+    rrt_iterations: int = 1500
+    rrt_step: float = 0.3  # rad
+    max_speed: float = 1.2  # rad/s, executed joint speed
+    settle_tolerance: float = 2e-3  # rad
+    max_settle_steps: int = 240
+    ik_seeds: int = 6
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    ok: bool
+    reason: str = ""
+    sim_steps: int = 0
+
+    @classmethod
+    def failure(cls, reason: str) -> "MotionResult":
+        return cls(False, reason)
+
+
+class MotionPlanner:
+    def __init__(self, world: World, robot: Panda, config: MotionConfig = MotionConfig(),
+                 rng: np.random.Generator | None = None):
+        self.world, self.robot, self.config = world, robot, config
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+
+    # ------------------------------------------------------------------ collision checking
+    def _obstacles(self) -> list[int]:
+        skip = {self.robot.id, self.world.bodies["floor"]}
+        if self.robot.attachment is not None:
+            skip.add(self.robot.attachment.body)
+        n = pb.getNumBodies(physicsClientId=self.world.client)
+        return [pb.getBodyUniqueId(i, physicsClientId=self.world.client) for i in range(n)
+                if pb.getBodyUniqueId(i, physicsClientId=self.world.client) not in skip]
+
+    def _place_attached(self) -> None:
+        att = self.robot.attachment
+        if att is None or att.link >= 0:
+            return  # articulated parts move with their joint, not checked here
+        hand = self.world.com_pose(self.robot.id, HAND_LINK)
+        pos, quat = pb.multiplyTransforms(*hand, *att.hand_to_object)
+        pb.resetBasePositionAndOrientation(att.body, pos, quat, physicsClientId=self.world.client)
+
+    def in_collision(self, q, obstacles: list[int]) -> bool:
+        self.robot._teleport(q)
+        self._place_attached()
+        c, tol = self.world.client, -self.config.penetration_tolerance
+        movers = [(self.robot.id, range(1, 12))]
+        att = self.robot.attachment
+        if att is not None and att.link < 0:
+            movers.append((att.body, [-1]))
+        for body, links in movers:
+            for obstacle in obstacles:
+                if obstacle == self.world.bodies["table"] and body == self.robot.id:
+                    links = range(2, 12)  # the base links stand on the table
+                for link in links:
+                    pts = pb.getClosestPoints(body, obstacle, 0.0, linkIndexA=link, physicsClientId=c)
+                    if any(p[8] < tol for p in pts):
+                        return True
+        return False
+
+    def _segment_free(self, a, b, obstacles) -> bool:
+        n = max(2, int(np.ceil(np.abs(b - a).max() / self.config.joint_step)) + 1)
+        return not any(self.in_collision(a + (b - a) * t, obstacles) for t in np.linspace(0, 1, n)[1:])
+
+    # ------------------------------------------------------------------ planning
+    def _seeds(self, start) -> list[np.ndarray]:
+        seeds = [np.asarray(start), np.asarray(HOME)]
+        lo, hi = self.robot.lower, self.robot.upper
+        for _ in range(self.config.ik_seeds - 2):
+            seeds.append(np.clip(np.asarray(HOME) + self.rng.normal(0, 0.5, 7), lo, hi))
+        return seeds
+
+    def plan(self, action: Action) -> tuple[list[np.ndarray] | None, str]:
+        """A joint path from the current configuration to the action's pose, or None and the reason."""
+        start = self.robot.joints()
+        saved_attached = None
+        att = self.robot.attachment
+        if att is not None and att.link < 0:
+            saved_attached = pb.getBasePositionAndOrientation(att.body, physicsClientId=self.world.client)
+        try:
+            if action.ignore_collisions:
+                return self._plan_cartesian(start, action)
+            goal = self.robot.inverse(action.position, action.quaternion, self._seeds(start))
+            if goal is None:
+                return None, "ik_failed: no joint solution reaches the target pose"
+            obstacles = self._obstacles()
+            if self.in_collision(goal, obstacles):
+                return None, "goal_in_collision: the target pose collides with the scene"
+            if self._segment_free(start, goal, obstacles):
+                return [start, goal], ""
+            path = self._rrt_connect(start, goal, obstacles)
+            if path is None:
+                return None, "no_path: RRT-Connect found no collision-free path"
+            return self._shortcut(path, obstacles), ""
+        finally:
+            self.robot._teleport(start)
+            if saved_attached is not None:
+                pb.resetBasePositionAndOrientation(att.body, *saved_attached, physicsClientId=self.world.client)
+
+    def _plan_cartesian(self, start, action: Action):
+        pos0, quat0 = self.robot.grasp_pose()
+        target = np.asarray(action.position)
+        n = max(1, int(np.ceil(np.linalg.norm(target - pos0) / self.config.cartesian_step)))
+        path, q = [start], start
+        for t in np.linspace(0, 1, n + 1)[1:]:
+            quat = pb.getQuaternionSlerp(quat0, action.quaternion, t)
+            q_next = self.robot.inverse(pos0 + (target - pos0) * t, quat, [q])
+            if q_next is None:
+                return None, "ik_failed: the straight Cartesian path leaves the reachable space"
+            if np.abs(q_next - q).max() > 0.5:
+                return None, "ik_failed: the straight Cartesian path needs a joint flip"
+            path.append(q_next)
+            q = q_next
+        return path, ""
+
+    def _rrt_connect(self, start, goal, obstacles):
+        lo, hi, step = self.robot.lower, self.robot.upper, self.config.rrt_step
+        trees = [([np.asarray(start)], [-1]), ([np.asarray(goal)], [-1])]
+
+        def nearest(tree, q):
+            return int(np.argmin([np.abs(n - q).sum() for n in tree[0]]))
+
+        def extend(tree, q):
+            """Grow towards q in steps; returns the index of the last node added (or reached)."""
+            i = nearest(tree, q)
+            while True:
+                cur = tree[0][i]
+                d = q - cur
+                dist = np.abs(d).max()
+                if dist < 1e-9:
+                    return i, True
+                nxt = q if dist <= step else cur + d * (step / dist)
+                if not self._segment_free(cur, nxt, obstacles):
+                    return i, False
+                tree[0].append(nxt)
+                tree[1].append(i)
+                i = len(tree[0]) - 1
+                if nxt is q:
+                    return i, True
+
+        def branch(tree, i):
+            out = []
+            while i >= 0:
+                out.append(tree[0][i])
+                i = tree[1][i]
+            return out
+
+        for it in range(self.config.rrt_iterations):
+            sample = goal if it % 10 == 0 else self.rng.uniform(lo, hi)
+            a, b = trees[it % 2], trees[(it + 1) % 2]
+            ia, _ = extend(a, sample)
+            ib, reached = extend(b, a[0][ia])
+            if reached:
+                pa, pb_ = branch(a, ia), branch(b, ib)
+                path = pa[::-1] + pb_[1:] if a is trees[0] else pb_[::-1] + pa[1:]
+                return path
+        return None
+
+    def _shortcut(self, path, obstacles, tries: int = 30):
+        path = list(path)
+        for _ in range(tries):
+            if len(path) <= 2:
+                break
+            i, j = sorted(self.rng.choice(len(path), 2, replace=False))
+            if j - i > 1 and self._segment_free(path[i], path[j], obstacles):
+                path = path[: i + 1] + path[j:]
+        return path
+
+    # ------------------------------------------------------------------ execution
+    def execute(self, path: list[np.ndarray]) -> int:
+        """Track the path with position control; returns the number of physics steps taken."""
+        cfg, world, robot = self.config, self.world, self.robot
+        per_step = cfg.max_speed * world.dt
+        steps = 0
+        for a, b in zip(path[:-1], path[1:]):
+            n = max(1, int(np.ceil(np.abs(b - a).max() / per_step)))
+            for t in np.linspace(0, 1, n + 1)[1:]:
+                robot.hold(a + (b - a) * t)
+                world.step()
+                steps += 1
+        goal = path[-1]
+        robot.hold(goal)
+        for _ in range(cfg.max_settle_steps):
+            if np.abs(robot.joints() - goal).max() < cfg.settle_tolerance and np.abs(robot.joint_velocities()).max() < 0.05:
+                break
+            world.step()
+            steps += 1
+        return steps
+
+    def move(self, action: Action) -> MotionResult:
+        """Plan, execute and actuate the gripper for one keyframe action."""
+        path, reason = self.plan(action)
+        if path is None:
+            return MotionResult.failure(reason)
+        steps = self.execute(path)
+        self.robot.actuate_gripper(action.gripper_open)
+        return MotionResult(True, "", steps)

@@ -1,0 +1,145 @@
+"""The PyBullet world: one physics client, a table, a fixed physics rate and named bodies."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pybullet as pb
+import pybullet_data
+
+from .assets import box_urdf, load_urdf
+
+TABLE_HEIGHT = 0.752  # table top z, as in RLBench, so that GemBench's scene bounds apply unchanged
+TABLE_CENTER = (0.25, 0.0)
+TABLE_SIZE = (1.2, 1.4)  # x, y
+SCENE_BOUNDS = ((-0.3, -0.5, 0.6), (0.7, 0.5, 1.6))  # GemBench / RVT-2 workspace cube, metres
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    rate_hz: int = 240
+    solver_iterations: int = 100
+    settle_steps: int = 120
+
+
+class World:
+    """Owns a PyBullet client in DIRECT mode. Every pybullet call of the project goes through `self.client`."""
+
+    def __init__(self, physics: PhysicsConfig = PhysicsConfig(), use_egl: bool = False):
+        self.physics = physics
+        self.client = pb.connect(pb.DIRECT)
+        if use_egl:  # GPU rendering where a GPU exists; the CPU TinyRenderer is the default
+            import pkgutil
+
+            egl = pkgutil.get_loader("eglRenderer")
+            pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.client)
+        self.bodies: dict[str, int] = {}
+        self.step_callbacks: list[Callable[[], None]] = []
+        self.sim_time = 0.0
+        self.reset()
+
+    # ----------------------------------------------------------------- lifecycle
+    def reset(self) -> None:
+        """Empty the world and put back the table."""
+        c = self.client
+        pb.resetSimulation(physicsClientId=c)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=1.0 / self.physics.rate_hz,
+            numSolverIterations=self.physics.solver_iterations,
+            deterministicOverlappingPairs=1,
+            physicsClientId=c,
+        )
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=c)
+        self.bodies = {}
+        self.sim_time = 0.0
+        floor = pb.loadURDF("plane.urdf", physicsClientId=c)
+        self.bodies["floor"] = floor
+        tx, ty = TABLE_SIZE
+        table = load_urdf(
+            self,
+            box_urdf("table", (tx, ty, 0.04), (0.62, 0.5, 0.35, 1.0), mass=0.0),
+            position=(TABLE_CENTER[0], TABLE_CENTER[1], TABLE_HEIGHT - 0.02),
+            fixed=True,
+        )
+        pb.changeDynamics(table, -1, lateralFriction=0.6, physicsClientId=c)
+        self.bodies["table"] = table
+
+    def close(self) -> None:
+        if self.client is not None and pb.isConnected(self.client):
+            pb.disconnect(self.client)
+        self.client = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+    # ----------------------------------------------------------------- stepping
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.physics.rate_hz
+
+    def step(self, n: int = 1) -> None:
+        for _ in range(n):
+            pb.stepSimulation(physicsClientId=self.client)
+            self.sim_time += self.dt
+            for callback in self.step_callbacks:
+                callback()
+
+    def settle(self, steps: int | None = None) -> None:
+        """Let objects come to rest after a reset or a placement."""
+        self.step(self.physics.settle_steps if steps is None else steps)
+
+    # ----------------------------------------------------------------- bodies
+    def add(self, name: str, body_id: int) -> int:
+        if name in self.bodies:
+            raise ValueError(f"a body named {name!r} is already in the world")
+        self.bodies[name] = body_id
+        return body_id
+
+    def name_of(self, body_id: int) -> str | None:
+        for name, bid in self.bodies.items():
+            if bid == body_id:
+                return name
+        return None
+
+    def pose(self, body: int | str, link: int = -1) -> tuple[np.ndarray, np.ndarray]:
+        """World position and quaternion (xyzw) of a body's base or one of its links."""
+        bid = self.bodies[body] if isinstance(body, str) else body
+        if link < 0:
+            pos, quat = pb.getBasePositionAndOrientation(bid, physicsClientId=self.client)
+        else:
+            state = pb.getLinkState(bid, link, computeForwardKinematics=True, physicsClientId=self.client)
+            pos, quat = state[4], state[5]
+        return np.array(pos), np.array(quat)
+
+    def com_pose(self, body: int | str, link: int = -1) -> tuple[np.ndarray, np.ndarray]:
+        """Pose of the centre-of-mass frame, the frame PyBullet constraints and base resets use."""
+        bid = self.bodies[body] if isinstance(body, str) else body
+        if link < 0:
+            return self.pose(bid)  # PyBullet's base pose is already the centre-of-mass frame
+        state = pb.getLinkState(bid, link, computeForwardKinematics=True, physicsClientId=self.client)
+        return np.array(state[0]), np.array(state[1])
+
+    def joint_position(self, body: int | str, joint: int) -> float:
+        bid = self.bodies[body] if isinstance(body, str) else body
+        return float(pb.getJointState(bid, joint, physicsClientId=self.client)[0])
+
+    def aabb(self, body: int | str, link: int = -1) -> tuple[np.ndarray, np.ndarray]:
+        bid = self.bodies[body] if isinstance(body, str) else body
+        lo, hi = pb.getAABB(bid, link, physicsClientId=self.client)
+        return np.array(lo), np.array(hi)
+
+    def in_contact(self, a: int | str, b: int | str, link_a: int | None = None, link_b: int | None = None) -> bool:
+        ida = self.bodies[a] if isinstance(a, str) else a
+        idb = self.bodies[b] if isinstance(b, str) else b
+        kwargs = {}
+        if link_a is not None:
+            kwargs["linkIndexA"] = link_a
+        if link_b is not None:
+            kwargs["linkIndexB"] = link_b
+        return len(pb.getContactPoints(ida, idb, physicsClientId=self.client, **kwargs)) > 0

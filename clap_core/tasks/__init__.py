@@ -1,0 +1,1 @@
+"""Task registry, the GemBench variations, scene sampling, success checks and scripted experts."""

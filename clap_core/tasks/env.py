@@ -1,0 +1,82 @@
+"""A task in the simulator: seeded reset, observations, keyframe steps, success."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..sim.action import Action
+from ..sim.cameras import CameraConfig, CameraFrame, Cameras
+from ..sim.motion import MotionConfig, MotionPlanner, MotionResult
+from ..sim.robot import Panda
+from ..sim.world import PhysicsConfig, World
+from .base import Task
+from .registry import make_task
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    cameras: CameraConfig = field(default_factory=CameraConfig)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    motion: MotionConfig = field(default_factory=MotionConfig)
+    use_egl: bool = False
+
+
+@dataclass
+class Observation:
+    frames: dict[str, CameraFrame]
+    gripper_position: np.ndarray
+    gripper_quaternion: np.ndarray
+    gripper_open: bool
+    joints: np.ndarray
+
+
+class TaskEnv:
+    """One task variation in its own PyBullet client. `reset(seed)` rebuilds the scene from scratch, so
+    the same seed gives the same scene and, with the same actions, the same episode."""
+
+    def __init__(self, task: Task | str, config: EnvConfig = EnvConfig()):
+        self.task = make_task(task) if isinstance(task, str) else task
+        self.config = config
+        self.world = World(config.physics, use_egl=config.use_egl)
+        self.robot: Panda | None = None
+        self.planner: MotionPlanner | None = None
+        self.cameras: Cameras | None = None
+        self.instruction = ""
+        self.seed: int | None = None
+
+    def reset(self, seed: int) -> Observation:
+        rng = np.random.default_rng(seed)
+        self.seed = seed
+        self.world.step_callbacks.clear()
+        self.world.reset()
+        self.robot = Panda(self.world)
+        self.cameras = Cameras(self.world, self.robot.id, self.config.cameras)
+        self.task.build(self, rng)
+        self.world.settle()
+        instructions = self.task.instructions()
+        self.instruction = instructions[int(rng.integers(len(instructions)))]
+        # the planner gets its own stream so that scene sampling and planning stay independent
+        self.planner = MotionPlanner(self.world, self.robot, self.config.motion,
+                                     np.random.default_rng(rng.integers(2**63)))
+        return self.observe()
+
+    def observe(self, render: bool = True) -> Observation:
+        pos, quat = self.robot.grasp_pose()
+        frames = self.cameras.render_all() if render else {}
+        return Observation(frames, pos, quat, self.robot.gripper_open, self.robot.joints())
+
+    def step(self, action: Action) -> MotionResult:
+        return self.planner.move(action)
+
+    def success(self) -> bool:
+        return bool(self.task.success(self))
+
+    def on_sim_step(self, callback: Callable[[], None]) -> None:
+        """Call `callback` after every physics step (video frames, observations during motion)."""
+        self.world.step_callbacks.append(callback)
+
+    def close(self) -> None:
+        self.world.close()

@@ -1,0 +1,29 @@
+"""Seeded, collision-free placement of objects on the table."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..sim.world import TABLE_HEIGHT
+
+# Where objects may stand: reachable by the Panda from above and seen by the cameras.
+WORKSPACE = ((0.05, -0.30), (0.50, 0.30))
+
+
+def sample_positions(rng: np.random.Generator, radii, region=WORKSPACE, taken=(), margin: float = 0.02,
+                     max_tries: int = 2000) -> list[np.ndarray]:
+    """Table positions (x, y, table height) for discs of the given radii, none overlapping each other or
+    the `taken` discs ((x, y, r) triples)."""
+    (x0, y0), (x1, y1) = region
+    placed = [tuple(t) for t in taken]
+    out = []
+    for r in radii:
+        for _ in range(max_tries):
+            x, y = rng.uniform(x0 + r, x1 - r), rng.uniform(y0 + r, y1 - r)
+            if all(np.hypot(x - px, y - py) >= r + pr + margin for px, py, pr in placed):
+                placed.append((x, y, r))
+                out.append(np.array([x, y, TABLE_HEIGHT]))
+                break
+        else:
+            raise RuntimeError(f"could not place {len(radii)} objects in {region}")
+    return out
