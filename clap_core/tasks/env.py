@@ -47,7 +47,7 @@ class TaskEnv:
         self.instruction = ""
         self.seed: int | None = None
 
-    def reset(self, seed: int) -> Observation:
+    def reset(self, seed: int) -> None:
         rng = np.random.default_rng(seed)
         self.seed = seed
         self.world.step_callbacks.clear()
@@ -61,7 +61,6 @@ class TaskEnv:
         # the planner gets its own stream so that scene sampling and planning stay independent
         self.planner = MotionPlanner(self.world, self.robot, self.config.motion,
                                      np.random.default_rng(rng.integers(2**63)))
-        return self.observe()
 
     def observe(self, render: bool = True) -> Observation:
         pos, quat = self.robot.grasp_pose()

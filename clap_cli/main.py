@@ -1,0 +1,161 @@
+"""The `clap` command: argument parsing, rich output and exit codes; the work happens in clap_core."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from clap_core.errors import ClapError
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
+                  help="CLAP: coarse-to-fine manipulation with language-aligned 3D keypoints, on GemBench rebuilt in PyBullet.")
+console = Console()
+err_console = Console(stderr=True)
+
+
+def user_errors(fn):
+    """Errors a user can cause end in one clear message and a non-zero exit, never a traceback."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ClapError as e:
+            err_console.print(f"[bold red]error:[/] {e}")
+            raise typer.Exit(e.exit_code)
+        except KeyboardInterrupt:
+            err_console.print("[yellow]interrupted[/]: finished work is on disk; rerun the same command to resume")
+            raise typer.Exit(130)
+    return wrapper
+
+
+def split_names(values: Optional[list[str]]) -> tuple[str, ...]:
+    """`--tasks a,b --tasks c` -> (a, b, c)."""
+    return tuple(n.strip() for v in values or () for n in v.split(",") if n.strip())
+
+
+def progress_bar() -> Progress:
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[status]}"), TextColumn("{task.speed_per_min} ep/min"),
+                    TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
+
+
+@app.command()
+@user_errors
+def tasks(level: Optional[str] = typer.Option(None, help="train | l1 | l2 | l3 | l4 (default: every implemented variation)")):
+    """List task variations and their first instruction."""
+    from clap_core.tasks.registry import all_variations, is_implemented, level_variations, make_task
+
+    ids = list(level_variations(level)) if level else all_variations()
+    table = Table(title=f"GemBench variations ({level or 'all implemented'}: {len(ids)})")
+    table.add_column("variation", style="cyan")
+    table.add_column("instruction")
+    for vid in ids:
+        table.add_row(vid, make_task(vid).instructions()[0] if is_implemented(vid) else "[dim]not implemented yet[/]")
+    console.print(table)
+
+
+@app.command()
+@user_errors
+def collect(
+    out_dir: Path = typer.Argument(..., help="dataset folder (created, or resumed if it exists)"),
+    level: Optional[str] = typer.Option(None, help="train (default) | l1 | l2 | l3 | l4"),
+    tasks: Optional[list[str]] = typer.Option(None, "--tasks", help="variations or task names, comma separated"),
+    episodes_per_variation: Optional[int] = typer.Option(None, help="episodes per variation (default 20)"),
+    seed: Optional[int] = typer.Option(None, help="first seed; episode i uses seed + i (default 0)"),
+    workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
+    image_size: Optional[int] = typer.Option(None, help="camera resolution in pixels (default 256)"),
+    followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
+    config: Optional[Path] = typer.Option(None, help="YAML file with CollectConfig fields; flags override it"),
+):
+    """Record expert demonstrations (successful episodes only) into a dataset folder."""
+    from clap_core.config import resolve_config
+    from clap_core.data.collect import CollectConfig, collect as run_collect
+
+    cfg = resolve_config(CollectConfig, config, level=level, tasks=split_names(tasks) or None,
+                         episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
+                         image_size=image_size, followup_observations=followup_observations)
+    total, outcomes = run_collect(out_dir, cfg)
+    kept, failed = 0, []
+    with progress_bar() as progress:
+        bar = progress.add_task("collect", total=total, status="")
+        for outcome in outcomes:
+            if outcome.success:
+                kept += 1
+            else:
+                failed.append(outcome)
+            progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
+    for f in failed:
+        console.print(f"[yellow]expert failed[/] {f.variation} seed {f.seed}: {f.reason}")
+    console.print(f"{out_dir}: {kept} new episodes kept, {len(failed)} failed; "
+                  f"{total == 0 and 'nothing left to do' or 'done'}")
+
+
+@app.command()
+@user_errors
+def rollout(
+    task: str = typer.Option(..., help="variation id, task name or free text, e.g. 'open drawer'"),
+    policy: str = typer.Option("expert", help="expert"),
+    seed: int = typer.Option(0, help="scene seed"),
+    max_steps: int = typer.Option(25, help="at most this many keyframe actions"),
+    render: Optional[Path] = typer.Option(None, help="write an mp4 of the episode here"),
+    camera: str = typer.Option("front", help="camera for the video"),
+    fps: int = typer.Option(20, help="video frames per simulated second"),
+    video_size: int = typer.Option(256, help="video resolution in pixels"),
+):
+    """Run one episode, print success and the steps taken, optionally write a video."""
+    from clap_core.evaluation.episode import run_episode
+    from clap_core.evaluation.video import VideoRecorder
+    from clap_core.policy.registry import make_policy
+    from clap_core.sim.cameras import STATIC_CAMERAS
+    from clap_core.tasks.env import TaskEnv
+    from clap_core.tasks.registry import resolve
+
+    if camera not in STATIC_CAMERAS:
+        raise ClapError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
+    variation = resolve(task)
+    chosen = make_policy(policy)
+    env = TaskEnv(variation)
+    video = VideoRecorder(env, camera, fps, video_size) if render else None
+    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None)
+    console.print(f"[bold]{variation}[/] seed {seed}: \"{env.instruction}\"")
+    for i, step in enumerate(result.step_instructions, 1):
+        console.print(f"  {i:2d}. {step}")
+    verdict = "[green]success[/]" if result.success else f"[red]failure[/] ({result.reason})"
+    console.print(f"{verdict} in {result.steps} steps, {result.wall_time_s:.1f} s")
+    if video:
+        video.write(render)
+        console.print(f"video: {render} ({len(video.frames)} frames)")
+    env.close()
+
+
+def _not_yet(what: str, issue: str):
+    err_console.print(f"[yellow]{what} is not implemented yet[/] ({issue}).")
+    raise typer.Exit(1)
+
+
+@app.command("finetune-planner", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def finetune_planner():
+    """Fine-tune the coarse task planner (VLM + LoRA) on a dataset. Not implemented yet."""
+    _not_yet("finetune-planner", "the coarse task planner issue")
+
+
+@app.command("train-actor", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def train_actor():
+    """Train the fine-grained action predictor on a dataset. Not implemented yet."""
+    _not_yet("train-actor", "the action predictor issue")
+
+
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def evaluate():
+    """Score a policy on a GemBench level with the benchmark protocol. Not implemented yet."""
+    _not_yet("evaluate", "issue 3, the whole benchmark")
+
+
+if __name__ == "__main__":
+    app()

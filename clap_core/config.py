@@ -1,0 +1,49 @@
+"""Configuration as dataclasses: loadable from YAML, overridable field by field, saved as resolved."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from .errors import ClapError
+
+C = TypeVar("C")
+
+
+def resolve_config(cls: type[C], yaml_path: Path | None = None, **overrides: Any) -> C:
+    """Defaults, then the YAML file's values, then every override that is not None (the command line)."""
+    values: dict[str, Any] = {}
+    if yaml_path is not None:
+        path = Path(yaml_path)
+        if not path.exists():
+            raise ClapError(f"config file {path} does not exist")
+        try:
+            loaded = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as e:
+            raise ClapError(f"config file {path} is not valid YAML: {e}") from None
+        if not isinstance(loaded, dict):
+            raise ClapError(f"config file {path} must hold a mapping of field names to values")
+        values.update(loaded)
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ClapError(f"unknown config field(s) {', '.join(unknown)} for {cls.__name__}; known: {', '.join(sorted(known))}")
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as e:
+        raise ClapError(f"bad {cls.__name__} value: {e}") from None
+
+
+def config_dict(config) -> dict:
+    """JSON/YAML-ready dict of a config (tuples become lists, paths strings)."""
+    def plain(v):
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, Path):
+            return str(v)
+        return v
+    return {k: plain(v) for k, v in dataclasses.asdict(config).items()}

@@ -1,0 +1,1 @@
+"""Episode recording and reading, keyframes, dataset builders for planner and actor."""

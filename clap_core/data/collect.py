@@ -1,0 +1,117 @@
+"""`clap collect`: expert demonstrations of the chosen variations, several worker processes each with
+its own PyBullet client. Rerunning the same command resumes: settled (variation, seed) pairs are skipped."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+from ..config import config_dict
+from ..errors import ClapError
+from ..sim.cameras import CAMERA_NAMES, CameraConfig
+from ..tasks.env import EnvConfig, TaskEnv
+from ..tasks.registry import is_implemented, level_variations, resolve
+from .dataset import Dataset
+from .episode import episode_filename, write_episode
+from .recording import RecordingConfig, record_expert_episode
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    level: str = "train"
+    tasks: tuple[str, ...] = ()  # empty: every variation of the level
+    episodes_per_variation: int = 20
+    seed: int = 0  # episode i of a variation uses seed + i (GemBench: training data from seed 0)
+    workers: int = 1
+    image_size: int = 256
+    cameras: tuple[str, ...] = CAMERA_NAMES
+    followup_observations: int = 5
+    followup_interval_s: float = 0.05
+
+    def __post_init__(self):
+        if self.episodes_per_variation < 1:
+            raise ValueError("episodes_per_variation must be at least 1")
+        if self.workers < 1:
+            raise ValueError("workers must be at least 1")
+        if not 16 <= self.image_size <= 1024:
+            raise ValueError("image_size must be between 16 and 1024")
+        if self.followup_observations < 0:
+            raise ValueError("followup_observations must be >= 0")
+        object.__setattr__(self, "tasks", tuple(self.tasks))
+        object.__setattr__(self, "cameras", tuple(self.cameras))
+
+
+@dataclass(frozen=True)
+class EpisodeOutcome:
+    variation: str
+    seed: int
+    success: bool
+    reason: str = ""
+
+
+def selected_variations(config: CollectConfig) -> list[str]:
+    if config.tasks:
+        return list(dict.fromkeys(resolve(t) for t in config.tasks))
+    chosen = level_variations(config.level)
+    missing = [v for v in chosen if not is_implemented(v)]
+    if missing:
+        raise ClapError(f"level {config.level} has variations not implemented yet: {', '.join(missing)}")
+    return list(chosen)
+
+
+def _env_config(config: CollectConfig) -> EnvConfig:
+    return EnvConfig(cameras=CameraConfig(config.image_size, config.cameras))
+
+
+_worker_envs: dict[str, TaskEnv] = {}
+
+
+def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
+    root, variation, seed, config = args
+    env = _worker_envs.get(variation)
+    if env is None:
+        env = _worker_envs[variation] = TaskEnv(variation, _env_config(config))
+    rec = RecordingConfig(config.followup_observations, config.followup_interval_s)
+    episode, reason = record_expert_episode(env, seed, rec)
+    if episode is None:
+        return EpisodeOutcome(variation, seed, False, reason), None
+    write_episode(Path(root) / episode_filename(variation, seed), episode)
+    return EpisodeOutcome(variation, seed, True), Dataset.index_row(episode)
+
+
+def plan_jobs(dataset: Dataset, config: CollectConfig) -> list[tuple[str, int]]:
+    done = dataset.done()
+    return [(v, config.seed + i) for v in selected_variations(config) for i in range(config.episodes_per_variation)
+            if (v, config.seed + i) not in done]
+
+
+def collect(out_dir: Path, config: CollectConfig) -> tuple[int, Iterator[EpisodeOutcome]]:
+    """The number of episodes still to run and an iterator over their outcomes as they finish
+    (each is on disk and in the index when yielded)."""
+    jobs_variations = selected_variations(config)  # validate names before touching the disk
+    dataset = Dataset.create(out_dir, config_dict(config) | {"variations": jobs_variations})
+    jobs = plan_jobs(dataset, config)
+
+    def run() -> Iterator[EpisodeOutcome]:
+        args = [(str(out_dir), v, s, config) for v, s in jobs]
+        if config.workers == 1:
+            results = map(_collect_one, args)
+            pool = None
+        else:
+            pool = mp.get_context("spawn").Pool(config.workers)
+            results = pool.imap_unordered(_collect_one, args)
+        try:
+            for outcome, row in results:
+                if outcome.success:
+                    dataset.add(row)
+                else:
+                    dataset.add_failure(outcome.variation, outcome.seed, outcome.reason)
+                yield outcome
+        finally:
+            if pool is not None:
+                pool.terminate()
+                pool.join()
+
+    return len(jobs), run()

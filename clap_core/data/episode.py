@@ -1,0 +1,120 @@
+"""The on-disk episode format: one compressed .npz per episode, written atomically.
+
+An episode holds observations (each: 4 cameras' RGB, metric depth, object and link ids, camera
+matrices; gripper pose, open state and joints) and keyframes (action, step instruction, task-related
+objects with positions, sub-task). Observation i is paired with the keyframe action `obs_action[i]`
+that follows it: the keyframe observations (`obs_is_keyframe`) are what a policy sees when it chooses
+that action, the others are the observations recorded on the way from the previous keyframe.
+Depth is stored as float32, so the compression is lossless.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CorruptDataError
+from ..sim.action import Action
+from ..tasks.base import Keyframe
+from ..tasks.env import Observation
+
+FORMAT_VERSION = 1
+CAMERA_FIELDS = ("rgb", "depth", "object_id", "link_id", "intrinsics", "extrinsics")
+
+
+@dataclass
+class Episode:
+    task: str
+    variation: int
+    seed: int
+    instruction: str
+    plan: list[list[str]]
+    cameras: tuple[str, ...]
+    observations: dict[str, np.ndarray]  # field -> array with a leading observation axis
+    obs_action: np.ndarray  # (N,) index of the keyframe action each observation is paired with
+    obs_is_keyframe: np.ndarray  # (N,) bool
+    keyframes: list[Keyframe]
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def id(self) -> str:
+        return f"{self.task}+{self.variation}"
+
+    def keyframe_observation(self, k: int) -> dict[str, np.ndarray]:
+        i = int(np.flatnonzero(self.obs_is_keyframe & (self.obs_action == k))[0])
+        return {name: arr[i] for name, arr in self.observations.items()}
+
+
+def stack_observations(observations: list[Observation], cameras: tuple[str, ...]) -> dict[str, np.ndarray]:
+    out = {name: np.stack([np.stack([getattr(o.frames[c], name) for c in cameras]) for o in observations])
+           for name in CAMERA_FIELDS}
+    out["gripper_pose"] = np.stack([np.concatenate([o.gripper_position, o.gripper_quaternion]) for o in observations])
+    out["gripper_open"] = np.array([o.gripper_open for o in observations], dtype=bool)
+    out["joints"] = np.stack([o.joints for o in observations])
+    return out
+
+
+def episode_filename(task_id: str, seed: int) -> str:
+    return f"episodes/{task_id}/seed{seed:06d}.npz"
+
+
+def write_episode(path: Path, episode: Episode) -> None:
+    """Write atomically: a temporary file in the same folder, renamed once complete."""
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "task": episode.task,
+        "variation": episode.variation,
+        "seed": episode.seed,
+        "instruction": episode.instruction,
+        "plan": episode.plan,
+        "cameras": list(episode.cameras),
+        "steps": [kf.step for kf in episode.keyframes],
+        "objects": [{k: list(v) for k, v in kf.objects.items()} for kf in episode.keyframes],
+        "subtasks": [kf.subtask for kf in episode.keyframes],
+        "extra": episode.extra,
+    }
+    arrays = {f"obs/{k}": v for k, v in episode.observations.items()}
+    arrays["obs_action"] = episode.obs_action.astype(np.int32)
+    arrays["obs_is_keyframe"] = episode.obs_is_keyframe.astype(bool)
+    arrays["actions"] = np.stack([kf.action.to_array() for kf in episode.keyframes])
+    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def read_episode(path: Path) -> Episode:
+    """Read and validate one episode file; any damage is reported as CorruptDataError naming the file."""
+    path = Path(path)
+    if not path.exists():
+        raise CorruptDataError(f"episode file {path} is missing")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(bytes(data["meta"]).decode())
+            if meta.get("format_version") != FORMAT_VERSION:
+                raise CorruptDataError(
+                    f"episode file {path} has format version {meta.get('format_version')}, "
+                    f"this clap reads version {FORMAT_VERSION}")
+            observations = {k[4:]: data[k] for k in data.files if k.startswith("obs/")}
+            obs_action, obs_is_keyframe, actions = data["obs_action"], data["obs_is_keyframe"], data["actions"]
+    except CorruptDataError:
+        raise
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, json.JSONDecodeError) as e:
+        raise CorruptDataError(f"episode file {path} is corrupt or truncated ({type(e).__name__}: {e})") from None
+    keyframes = [
+        Keyframe(Action.from_array(a), step, {k: tuple(v) for k, v in objs.items()}, sub)
+        for a, step, objs, sub in zip(actions, meta["steps"], meta["objects"], meta["subtasks"])
+    ]
+    return Episode(meta["task"], meta["variation"], meta["seed"], meta["instruction"], meta["plan"],
+                   tuple(meta["cameras"]), observations, obs_action, obs_is_keyframe, keyframes, meta["extra"])
+

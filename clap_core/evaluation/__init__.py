@@ -1,0 +1,1 @@
+"""GemBench protocol runner, results files, tables and plots."""

@@ -1,0 +1,56 @@
+"""Running one episode of a policy: a step is one keyframe reached by the motion planner."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from ..policy.base import History, Policy, StepRecord
+from ..tasks.env import TaskEnv
+
+
+@dataclass
+class EpisodeResult:
+    variation: str
+    seed: int
+    success: bool
+    steps: int
+    reason: str  # "" on success; otherwise why the episode ended
+    wall_time_s: float
+    step_instructions: list[str] = field(default_factory=list)
+
+
+def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
+                after_reset: Callable[[], None] | None = None) -> EpisodeResult:
+    """Reset, then act until the policy says done, the task succeeds, a motion fails or the step limit.
+    `after_reset` runs once the scene is built (e.g. to start a video)."""
+    start = time.perf_counter()
+    render = not policy.privileged  # the expert reads the true state; rendering for it is wasted time
+    env.reset(seed)
+    observation = env.observe(render)
+    if after_reset is not None:
+        after_reset()
+    policy.reset(env)
+    history = History()
+    reason = ""
+    while True:
+        if env.success():
+            break
+        if len(history.steps) >= max_steps:
+            reason = f"step_limit: {max_steps} actions without success"
+            break
+        decision = policy.act(observation, env.instruction, history)
+        if decision is None:
+            reason = "policy_done: the policy stopped before the task succeeded"
+            break
+        action, step_instruction = decision
+        result = env.step(action)
+        history.steps.append(StepRecord(action, step_instruction, result.ok, result.reason))
+        if not result.ok:
+            reason = result.reason
+            break
+        observation = env.observe(render)
+    success = env.success()
+    return EpisodeResult(env.task.id, seed, success, len(history.steps), "" if success else reason,
+                         time.perf_counter() - start, [s.step_instruction for s in history.steps])

@@ -1,0 +1,49 @@
+"""MP4 videos of episodes from a camera sampled during motion (every few physics steps)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import imageio.v2 as imageio
+import numpy as np
+
+from ..sim.cameras import CameraConfig, Cameras
+from ..tasks.env import TaskEnv
+
+
+class VideoRecorder:
+    """Hooks into the physics loop of `env` and grabs a frame every 1/fps seconds of simulated time."""
+
+    def __init__(self, env: TaskEnv, camera: str = "front", fps: int = 20, size: int = 256):
+        self.env, self.camera, self.fps = env, camera, fps
+        self.size = size
+        self.frames: list[np.ndarray] = []
+        self._every = max(1, round(env.world.physics.rate_hz / fps))
+        self._count = 0
+
+    def attach(self) -> None:
+        """Start recording; call after env.reset (a reset clears the physics callbacks)."""
+        self._cameras = Cameras(self.env.world, self.env.robot.id, CameraConfig(self.size, (self.camera,)))
+        self.frames.append(self._grab())
+        self.env.on_sim_step(self._on_step)
+
+    def _grab(self) -> np.ndarray:
+        return self._cameras.render(self.camera).rgb
+
+    def _on_step(self) -> None:
+        self._count += 1
+        if self._count % self._every == 0:
+            self.frames.append(self._grab())
+
+    def write(self, path: Path) -> None:
+        """Write the mp4 atomically (H.264 through imageio-ffmpeg)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.frames.append(self._grab())
+        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
+        try:
+            imageio.mimwrite(tmp, self.frames, fps=self.fps, codec="libx264", macro_block_size=16)
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)

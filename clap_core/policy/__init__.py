@@ -1,0 +1,1 @@
+"""Policies behind one interface: expert, clap, rvt2 baseline."""

@@ -1,0 +1,36 @@
+"""The policy interface: observation, instruction and history in, the next keyframe action (or done) out."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+
+from ..sim.action import Action
+from ..tasks.env import Observation, TaskEnv
+
+
+@dataclass
+class StepRecord:
+    action: Action
+    step_instruction: str = ""
+    ok: bool = True
+    reason: str = ""
+
+
+@dataclass
+class History:
+    """What happened so far in the episode: the actions taken and how the motion planner fared."""
+
+    steps: list[StepRecord] = field(default_factory=list)
+
+
+class Policy(ABC):
+    #: a privileged policy (the expert) reads the true scene state through the env it is reset with
+    privileged: bool = False
+
+    def reset(self, env: TaskEnv) -> None:
+        """Called after every env.reset, before the first act."""
+
+    @abstractmethod
+    def act(self, observation: Observation, instruction: str, history: History) -> tuple[Action, str] | None:
+        """The next keyframe action and its step instruction, or None when the policy considers the task done."""
