@@ -5,16 +5,20 @@ import sys
 
 
 def _import_pybullet_quietly():
-    """pybullet prints its build time to the C stdout on import; keep command output clean."""
+    """pybullet prints its build time on import; keep command output clean. An import error is still
+    raised (and shown) after the streams are restored."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
     try:
         with open(os.devnull, "w") as devnull:
-            os.dup2(devnull.fileno(), 1)
+            for fd in saved:
+                os.dup2(devnull.fileno(), fd)
             import pybullet  # noqa: F401
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in saved.items():
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 _import_pybullet_quietly()

@@ -30,7 +30,7 @@ class CameraSpec:
 
 
 STATIC_CAMERAS = {
-    "front": CameraSpec("front", eye=(1.35, 0.0, 1.58), target=(0.25, 0.0, 0.85)),
+    "front": CameraSpec("front", eye=(1.10, 0.0, 1.55), target=(0.15, 0.0, 0.78)),
     "left_shoulder": CameraSpec("left_shoulder", eye=(-0.05, 0.60, 1.60), target=(0.35, -0.05, 0.80)),
     "right_shoulder": CameraSpec("right_shoulder", eye=(-0.05, -0.60, 1.60), target=(0.35, 0.05, 0.80)),
     "wrist": CameraSpec("wrist", fov_deg=60.0, mounted_on_hand=True),
