@@ -27,6 +27,7 @@ class MotionConfig:
     rrt_iterations: int = 1500
     rrt_step: float = 0.3  # rad
     max_speed: float = 1.2  # rad/s, executed joint speed
+    max_linear_speed: float = 0.3  # m/s, grasp-link speed on straight Cartesian moves (pushes, descents)
     settle_tolerance: float = 2e-3  # rad
     max_settle_steps: int = 240
     ik_seeds: int = 6
@@ -193,13 +194,13 @@ class MotionPlanner:
         return path
 
     # ------------------------------------------------------------------ execution
-    def execute(self, path: list[np.ndarray]) -> int:
+    def execute(self, path: list[np.ndarray], min_segment_steps: int = 1) -> int:
         """Track the path with position control; returns the number of physics steps taken."""
         cfg, world, robot = self.config, self.world, self.robot
         per_step = cfg.max_speed * world.dt
         steps = 0
         for a, b in zip(path[:-1], path[1:]):
-            n = max(1, int(np.ceil(np.abs(b - a).max() / per_step)))
+            n = max(min_segment_steps, int(np.ceil(np.abs(b - a).max() / per_step)))
             for t in np.linspace(0, 1, n + 1)[1:]:
                 robot.hold(a + (b - a) * t)
                 world.step()
@@ -218,6 +219,9 @@ class MotionPlanner:
         path, reason = self.plan(action)
         if path is None:
             return MotionResult.failure(reason)
-        steps = self.execute(path)
+        # Cartesian waypoints are at most cartesian_step apart: bound the time per segment so that the hand
+        # does not outrun max_linear_speed where the joints barely move (a push then flings the object)
+        linear = int(np.ceil(self.config.cartesian_step / (self.config.max_linear_speed * self.world.dt)))
+        steps = self.execute(path, linear if action.ignore_collisions else 1)
         self.robot.actuate_gripper(action.gripper_open)
         return MotionResult(True, "", steps)
