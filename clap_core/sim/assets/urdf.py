@@ -157,13 +157,18 @@ def load_urdf(
     fixed: bool = False,
     joint_friction: float = 0.5,
     joint_damping: float = 0.5,
+    self_collision: bool = False,
 ) -> int:
     """Load generated URDF. Articulated joints get their default motor replaced by a little friction and
-    damping, so that doors and drawers move only when pushed."""
+    damping, so that doors and drawers move only when pushed. `self_collision` lets links of the body that
+    are not parent and child collide (a latch against its frame); PyBullet ignores them by default."""
     path = write_cached(text, ".urdf")
+    flags = pb.URDF_USE_INERTIA_FROM_FILE
+    if self_collision:
+        flags |= pb.URDF_USE_SELF_COLLISION | pb.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT
     body = pb.loadURDF(
         str(path), position, orientation, useFixedBase=fixed, physicsClientId=world.client,
-        flags=pb.URDF_USE_INERTIA_FROM_FILE,
+        flags=flags,
     )
     for j in range(pb.getNumJoints(body, physicsClientId=world.client)):
         if pb.getJointInfo(body, j, physicsClientId=world.client)[2] == pb.JOINT_FIXED:

@@ -1,0 +1,96 @@
+"""Keyframes that carry a grasped part around its hinge: doors, lids, levers, and their reverse actions.
+
+A part held by the gripper can only move on the circle its revolute joint allows; a straight move
+between two distant points of that circle would fight the hinge. These helpers rotate the grasp pose
+about the joint's true axis (read from the simulator), so that the gripper keeps its pose relative to
+the part while the part turns, and split the turn into chords short enough to stay close to the arc.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from ..sim.transforms import matrix_from_quat, quat_from_matrix
+from ..sim.world import World
+from .base import Keyframe
+from .skills import Objects, keyframe
+
+# A chord of a 12 degree arc strays from the circle by 0.5% of the radius (1 mm at 20 cm).
+MAX_ARC_STEP = np.radians(12.0)
+PRE_GRASP_DISTANCE = 0.08  # m back along the approach axis
+
+
+@dataclass(frozen=True)
+class HingeAxis:
+    """A revolute joint's axis in the world frame: a point on it and the unit direction about which
+    increasing joint angles turn the child link (right-handed)."""
+
+    point: np.ndarray
+    direction: np.ndarray
+
+
+def revolute_axis(world: World, body: int, joint: int) -> HingeAxis:
+    """The current world axis of a revolute joint. PyBullet places a link's URDF frame on its parent
+    joint, so the axis passes through the link frame's origin along the joint axis given in that frame."""
+    axis_in_link = np.array(pb.getJointInfo(body, joint, physicsClientId=world.client)[13], dtype=np.float64)
+    origin, quat = world.pose(body, joint)
+    direction = matrix_from_quat(quat) @ axis_in_link
+    return HingeAxis(origin, direction / np.linalg.norm(direction))
+
+
+def pose_on_link(world: World, body: int, link: int, point, quaternion) -> tuple[np.ndarray, np.ndarray]:
+    """The world pose of a pose given in a link's URDF frame (e.g. a grasp on a handle), from the link's
+    current pose."""
+    origin, link_quat = world.pose(body, link)
+    rotation = matrix_from_quat(link_quat)
+    position = origin + rotation @ np.asarray(point, dtype=np.float64)
+    return position, quat_from_matrix(rotation @ matrix_from_quat(quaternion))
+
+
+def rotation_matrices(direction, angles) -> np.ndarray:
+    """(N, 3, 3) rotations by each angle about the unit `direction` (Rodrigues' formula, vectorised)."""
+    k = np.asarray(direction, dtype=np.float64)
+    skew = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    a = np.asarray(angles, dtype=np.float64)[:, None, None]
+    return np.eye(3) + np.sin(a) * skew + (1.0 - np.cos(a)) * (skew @ skew)
+
+
+def arc_poses(axis: HingeAxis, position, quaternion, angles) -> tuple[np.ndarray, np.ndarray]:
+    """The pose (position, quaternion xyzw) turned about `axis` by each of `angles`: positions (N, 3) and
+    quaternions (N, 4)."""
+    rotations = rotation_matrices(axis.direction, angles)
+    positions = axis.point + (rotations @ (np.asarray(position, dtype=np.float64) - axis.point))
+    orientations = rotations @ matrix_from_quat(quaternion)
+    return positions, np.stack([quat_from_matrix(m) for m in orientations])
+
+
+def arc_angles(start: float, stop: float, max_step: float = MAX_ARC_STEP) -> np.ndarray:
+    """Evenly spaced joint angles after `start` up to and including `stop`, at most `max_step` apart."""
+    n = max(1, int(np.ceil(abs(stop - start) / max_step)))
+    return np.linspace(start, stop, n + 1)[1:]
+
+
+def arc_keyframes(axis: HingeAxis, position, quaternion, start: float, stop: float, step: str,
+                  objects: Objects, max_step: float = MAX_ARC_STEP, subtask: int = 0) -> list[Keyframe]:
+    """Closed-gripper keyframes that carry a grasp at (position, quaternion), taken while the joint was at
+    `start`, around `axis` until the joint is at `stop`. They ignore collisions: the held part is meant to
+    touch the gripper, and its path is fixed by the hinge."""
+    positions, quaternions = arc_poses(axis, position, quaternion, arc_angles(start, stop, max_step) - start)
+    return [keyframe(p, q, False, step, objects, ignore_collisions=True, subtask=subtask)
+            for p, q in zip(positions, quaternions)]
+
+
+def grasp_part(position, quaternion, steps: tuple[str, str], objects: Objects,
+               pre_grasp: float = PRE_GRASP_DISTANCE, subtask: int = 0) -> list[Keyframe]:
+    """Reach a pre-grasp back along the gripper's approach axis (collision-checked), then move straight in
+    and close on the part (a handle, a tab) so that the contact-validated attachment holds it."""
+    reach, grasp = steps
+    approach = matrix_from_quat(quaternion)[:, 2]
+    return [
+        keyframe(np.asarray(position) - pre_grasp * approach, quaternion, True, reach, objects, subtask=subtask),
+        keyframe(position, quaternion, False, grasp, objects, ignore_collisions=True, subtask=subtask),
+    ]
+
