@@ -157,10 +157,53 @@ def train_actor():
     _not_yet("train-actor", "the action predictor issue")
 
 
-@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def evaluate():
-    """Score a policy on a GemBench level with the benchmark protocol. Not implemented yet."""
-    _not_yet("evaluate", "issue 3, the whole benchmark")
+@app.command()
+@user_errors
+def evaluate(
+    level: Optional[str] = typer.Option(None, help="train (default) | l1 | l2 | l3 | l4"),
+    tasks: Optional[list[str]] = typer.Option(None, "--tasks", help="variations or task names, comma separated"),
+    policy: Optional[str] = typer.Option(None, help="expert (default)"),
+    seeds: Optional[str] = typer.Option(None, help="test seeds, comma separated (default 200,300,400,500,600)"),
+    episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20)"),
+    max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
+    workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
+    videos: Optional[int] = typer.Option(None, help="keep mp4s of the first K episodes per variation"),
+    image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default 256)"),
+    out: Optional[Path] = typer.Option(None, help="results folder (default runs/eval/POLICY-LEVEL); resumed if it exists"),
+    config: Optional[Path] = typer.Option(None, help="YAML file with EvalConfig fields; flags override it"),
+):
+    """Score a policy with GemBench's protocol; results resume after an interruption."""
+    from clap_core.config import resolve_config
+    from clap_core.evaluation.protocol import EvalConfig, evaluate as run_evaluate
+    from clap_core.evaluation.summary import PLOT, SUMMARY, write_summary
+
+    try:
+        seed_list = tuple(int(s) for s in seeds.split(",")) if seeds else None
+    except ValueError:
+        raise ClapError(f"--seeds takes integers separated by commas, got {seeds!r}") from None
+    cfg = resolve_config(EvalConfig, config, level=level, tasks=split_names(tasks) or None, policy=policy,
+                         seeds=seed_list, episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
+                         image_size=image_size)
+    out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
+    total, results = run_evaluate(out, cfg)
+    done = succeeded = 0
+    with progress_bar() as progress:
+        bar = progress.add_task("evaluate", total=total, status="")
+        for result, _ in results:
+            done += 1
+            succeeded += result.success
+            progress.update(bar, advance=1, status=f"success {succeeded / done:.0%}")
+    summary = write_summary(out)
+    table = Table(title=f"{cfg.policy}: success rate over seeds {', '.join(map(str, cfg.seeds))}")
+    for column in ("variation", "level", "mean", "std"):
+        table.add_column(column, justify="left" if column in ("variation", "level") else "right")
+    for vid, row in summary["variations"].items():
+        table.add_row(vid, row["level"], f"{100 * row['mean']:.1f}", f"{100 * row['std']:.1f}")
+    for lvl, row in summary["levels"].items():
+        table.add_row(f"[bold]{lvl} ({row['variations']} variations)[/]", lvl, f"[bold]{100 * row['mean']:.1f}[/]",
+                      f"{100 * row['std']:.1f}")
+    console.print(table)
+    console.print(f"results: {out / 'results.jsonl'}, summary: {out / SUMMARY}, plot: {out / PLOT}")
 
 
 if __name__ == "__main__":

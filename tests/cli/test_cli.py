@@ -56,6 +56,6 @@ def test_config_file_with_unknown_field_is_refused(tmp_path):
 
 
 def test_later_subcommands_say_so_and_fail():
-    for name in ("finetune-planner", "train-actor", "evaluate"):
+    for name in ("finetune-planner", "train-actor"):
         result = runner.invoke(app, [name])
         assert result.exit_code == 1 and "not implemented yet" in result.output

@@ -1,0 +1,192 @@
+"""GemBench's evaluation protocol: for each test seed and variation, a number of episodes of at most
+`max_steps` keyframe actions; one JSON line per (seed, variation) as soon as it is complete, so that an
+interrupted evaluation resumes where it stopped.
+
+Episode i of test seed s starts from scene seed `s * 1000 + i`: deterministic, and far from the
+training seeds (0, 1, 2, ... for `clap collect`).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Iterator
+
+from ..config import config_dict
+from ..errors import ClapError
+from ..policy.base import Policy
+from ..policy.registry import POLICIES, make_policy
+from ..sim.cameras import CameraConfig
+from ..tasks.env import EnvConfig, TaskEnv
+from ..tasks.levels import LEVELS
+from ..tasks.registry import is_implemented, level_variations, resolve
+from .episode import EpisodeResult, run_episode
+from .video import VideoRecorder
+
+RESULTS, CONFIG = "results.jsonl", "config.json"
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    level: str = "train"
+    tasks: tuple[str, ...] = ()  # empty: every variation of the level
+    policy: str = "expert"
+    seeds: tuple[int, ...] = (200, 300, 400, 500, 600)
+    episodes: int = 20
+    max_steps: int = 25
+    workers: int = 1
+    videos: int = 0  # keep mp4s of the first K episodes of each variation (first seed)
+    image_size: int = 256
+
+    def __post_init__(self):
+        object.__setattr__(self, "tasks", tuple(self.tasks))
+        object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
+        if self.policy not in POLICIES:
+            raise ValueError(f"unknown policy {self.policy!r}; available: {', '.join(POLICIES)}")
+        for name, value, low in (("episodes", self.episodes, 1), ("max_steps", self.max_steps, 1),
+                                 ("workers", self.workers, 1), ("videos", self.videos, 0)):
+            if value < low:
+                raise ValueError(f"{name} must be at least {low}")
+        if not self.seeds:
+            raise ValueError("at least one seed is needed")
+
+
+def scene_seed(seed: int, episode: int) -> int:
+    return seed * 1000 + episode
+
+
+def level_of(variation: str) -> str:
+    for level in ("train", "l2", "l3", "l4"):
+        if variation in LEVELS[level]:
+            return level
+    return "other"
+
+
+def evaluation_variations(config: EvalConfig) -> list[str]:
+    if config.tasks:
+        return list(dict.fromkeys(resolve(t) for t in config.tasks))
+    chosen = level_variations(config.level)
+    missing = [v for v in chosen if not is_implemented(v)]
+    if missing:
+        raise ClapError(f"level {config.level} has variations not implemented yet: {', '.join(missing)}")
+    return list(chosen)
+
+
+def read_results(out_dir: Path) -> list[dict]:
+    path = Path(out_dir) / RESULTS
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            break  # an interrupted append: the unit is run again
+    return rows
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    variation: str
+    seed: int
+    episode: int
+    video: str | None  # path of the mp4 to keep, if any
+
+
+_worker_envs: dict[str, TaskEnv] = {}
+_worker_policy: Policy | None = None
+
+
+def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
+    global _worker_policy
+    job, config, policy_factory = args
+    if _worker_policy is None:
+        _worker_policy = policy_factory() if policy_factory else make_policy(config.policy)
+    env = _worker_envs.get(job.variation)
+    if env is None:
+        env = _worker_envs[job.variation] = TaskEnv(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
+    video = VideoRecorder(env, size=min(config.image_size, 256)) if job.video else None
+    result = run_episode(env, _worker_policy, scene_seed(job.seed, job.episode), config.max_steps,
+                         after_reset=video.attach if video else None)
+    if video:
+        video.write(Path(job.video))
+    return job, result
+
+
+def _reset_worker_state():
+    global _worker_policy
+    _worker_envs.clear()
+    _worker_policy = None
+
+
+def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Policy] | None = None
+             ) -> tuple[int, Iterator[tuple[EpisodeResult, dict | None]]]:
+    """The number of episodes to run and an iterator over (episode result, the (seed, variation) row
+    when that unit became complete and was appended to results.jsonl, else None)."""
+    out_dir = Path(out_dir)
+    variations = evaluation_variations(config)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    saved = out_dir / CONFIG
+    resolved = config_dict(config) | {"variations": variations}
+    if saved.exists():
+        previous = json.loads(saved.read_text())
+        if {k: previous.get(k) for k in ("policy", "episodes", "max_steps", "image_size")} != \
+                {k: resolved[k] for k in ("policy", "episodes", "max_steps", "image_size")}:
+            raise ClapError(f"{out_dir} holds an evaluation with other settings ({saved}); use another --out")
+    tmp = saved.with_name(f".{saved.name}.tmp")
+    tmp.write_text(json.dumps(resolved, indent=2))
+    os.replace(tmp, saved)
+
+    done = {(r["variation_id"], r["seed"]) for r in read_results(out_dir)}
+    units = [(v, s) for s in config.seeds for v in variations if (v, s) not in done]
+    first_seed = min(config.seeds)
+    jobs = [EpisodeJob(v, s, i, str(out_dir / "videos" / v / f"seed{s}_episode{i:02d}.mp4")
+                       if s == first_seed and i < config.videos else None)
+            for v, s in units for i in range(config.episodes)]
+
+    def run():
+        pending: dict[tuple[str, int], list[EpisodeResult]] = {}
+        args = [(job, config, policy_factory) for job in jobs]
+        pool = None
+        if config.workers == 1:
+            _reset_worker_state()
+            results = map(_run_job, args)
+        else:
+            pool = mp.get_context("spawn").Pool(config.workers)
+            results = pool.imap_unordered(_run_job, args)
+        try:
+            for job, result in results:
+                unit = pending.setdefault((job.variation, job.seed), [])
+                unit.append(result)
+                row = None
+                if len(unit) == config.episodes:
+                    row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
+                    with open(out_dir / RESULTS, "a") as f:
+                        f.write(json.dumps(row) + "\n")
+                        f.flush()
+                        os.fsync(f.fileno())
+                    del pending[(job.variation, job.seed)]
+                yield result, row
+        finally:
+            if pool is not None:
+                pool.terminate()
+                pool.join()
+
+    return len(jobs), run()
+
+
+def unit_row(variation: str, seed: int, episodes: list[EpisodeResult]) -> dict:
+    task, _, var = variation.partition("+")
+    successes = sum(e.success for e in episodes)
+    return {
+        "task": task, "variation": int(var), "variation_id": variation, "level": level_of(variation), "seed": seed,
+        "episodes": len(episodes), "successes": successes, "rate": successes / len(episodes),
+        "episode_records": [
+            {"scene_seed": e.seed, "steps": e.steps, "success": e.success, "reason": e.reason,
+             "wall_time_s": round(e.wall_time_s, 3)} for e in episodes
+        ],
+    }
+

@@ -1,0 +1,87 @@
+import json
+
+import imageio.v2 as imageio
+import pytest
+
+from clap_core.errors import ClapError
+from clap_core.evaluation.protocol import EvalConfig, evaluate, read_results
+from clap_core.evaluation.summary import summarise, write_summary
+from clap_core.policy.base import Policy
+from clap_core.sim.action import Action
+
+
+class HoldStill(Policy):
+    """Deliberately useless: asks to stay at the current gripper pose, forever."""
+
+    def act(self, observation, instruction, history):
+        return Action(observation.gripper_position, observation.gripper_quaternion, observation.gripper_open), "wait"
+
+
+SMALL = dict(tasks=("push_button+0", "pick_and_lift+2"), seeds=(200, 300), episodes=2, image_size=32)
+
+
+def test_useless_policy_scores_zero_and_ends_on_the_step_limit(tmp_path):
+    total, results = evaluate(tmp_path, EvalConfig(**SMALL, max_steps=3), policy_factory=HoldStill)
+    assert total == 8
+    outcomes = [r for r, _ in results]
+    assert not any(r.success for r in outcomes)
+    assert all(r.steps == 3 and r.reason.startswith("step_limit") for r in outcomes)
+    summary = write_summary(tmp_path)
+    assert summary["levels"]["train"]["mean"] == 0.0 and summary["episodes"] == 8
+
+
+def test_expert_scores_full_marks_with_seeded_scenes(tmp_path):
+    _, results = evaluate(tmp_path, EvalConfig(**SMALL))
+    outcomes = [r for r, _ in results]
+    assert all(r.success for r in outcomes)
+    assert sorted({r.seed for r in outcomes}) == [200000, 200001, 300000, 300001]
+    rows = read_results(tmp_path)
+    assert len(rows) == 4 and all(row["rate"] == 1.0 and len(row["episode_records"]) == 2 for row in rows)
+
+
+def test_interrupted_evaluation_resumes_to_the_same_summary(tmp_path):
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    list(evaluate(whole, EvalConfig(**SMALL))[1])
+    _, results = evaluate(cut, EvalConfig(**SMALL))
+    for _, row in results:
+        if row is not None:  # stop as soon as the first (seed, variation) line is on disk
+            break
+    results.close()
+    assert len(read_results(cut)) == 1
+    remaining, results = evaluate(cut, EvalConfig(**SMALL))
+    assert remaining == 6
+    list(results)
+    assert write_summary(cut) == write_summary(whole)
+
+
+def test_other_settings_in_the_same_folder_are_refused(tmp_path):
+    list(evaluate(tmp_path, EvalConfig(**SMALL))[1])
+    with pytest.raises(ClapError, match="other settings"):
+        evaluate(tmp_path, EvalConfig(**(SMALL | {"episodes": 3})))
+
+
+def test_level_scores_are_means_over_variations_with_std_over_seeds():
+    rows = [{"variation_id": v, "level": "train", "seed": s, "rate": r, "episodes": 10, "successes": int(10 * r)}
+            for v, s, r in [("a+0", 1, 1.0), ("a+0", 2, 0.5), ("b+0", 1, 0.0), ("b+0", 2, 0.5)]]
+    summary = summarise(rows)
+    assert summary["variations"]["a+0"]["mean"] == 0.75 and summary["variations"]["a+0"]["std"] == 0.25
+    assert summary["levels"]["train"]["mean"] == 0.5
+    assert summary["levels"]["train"]["std"] == 0.0  # both seeds average 0.5
+
+
+def test_cli_evaluate_writes_results_summary_plot_and_videos(tmp_path):
+    from typer.testing import CliRunner
+
+    from clap_cli.main import app
+
+    out = tmp_path / "ev"
+    result = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--seeds", "200", "--episodes", "2",
+                                      "--image-size", "32", "--videos", "1", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["variations"]["push_button+0"]["mean"] == 1.0
+    assert imageio.imread(out / "success.png").ndim == 3
+    assert len(list((out / "videos").rglob("*.mp4"))) == 1
+    assert json.loads((out / "config.json").read_text())["seeds"] == [200]
+    bad = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--seeds", "2x"])
+    assert bad.exit_code == 1 and "--seeds takes integers" in bad.output
