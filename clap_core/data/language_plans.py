@@ -1,0 +1,103 @@
+"""Language-plan samples for the planner's first round: task instruction -> ordered step instructions.
+
+Each variation contributes its instruction paraphrases, each paired with its language plan, and
+paraphrases of the plan's steps made by the project's own templates (verb and noun synonyms, where
+a modifier stands). Which levels contribute is a setting (training tasks by default) and is recorded
+in every sample, so that a reader knows whether a test task's plan was seen in training.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..tasks.registry import is_implemented, level_variations, make_task
+
+# Rewrites of a step's opening words: the first pattern that matches is used; each option list starts
+# with the original wording. Motions without an object ("move above ...") and with one ("move the cup ...")
+# take different verbs.
+OPENING_RULES = [
+    (r"^move (above|to|over|in front of|behind|towards|next to|beside|outside|under)\b",
+     [r"move \1", r"go \1", r"bring the gripper \1"]),
+    (r"^move (the|a|an)\b", [r"move \1", r"carry \1", r"bring \1"]),
+    (r"^press (.+) down$", [r"press \1 down", r"push \1 down", r"press down \1"]),
+    (r"^grasp\b", ["grasp", "grab", "grip", "take hold of"]),
+    (r"^lift\b", ["lift", "raise"]),
+    (r"^press\b", ["press", "push"]),
+    (r"^pull\b", ["pull", "draw"]),
+    (r"^(put|place)\b", ["put", "place", "set"]),
+    (r"^push\b", ["push", "shove"]),
+    (r"^release\b", ["release", "let go of"]),
+    (r"^close\b", ["close", "shut"]),
+    (r"^slide\b", ["slide", "push"]),
+    (r"^insert\b", ["insert", "put"]),
+    (r"^drag\b", ["drag", "pull"]),
+    (r"^(rotate|twist)\b", ["rotate", "twist", "turn"]),
+]
+NOUN_SYNONYMS = {
+    "block": ["block", "cube"],
+    "cube": ["cube", "block"],
+    "target": ["target", "goal"],
+    "cupboard": ["cupboard", "cabinet"],
+    "stick": ["stick", "rod"],
+}
+# Steps sometimes come with a word that places them in time.
+TIME_WORDS = ["", "now ", "next, "]
+
+
+def _pick(options: list[str], rng: np.random.Generator) -> str:
+    return options[int(rng.integers(len(options)))]
+
+
+def paraphrase_step(step: str, rng: np.random.Generator) -> str:
+    out = step
+    for pattern, options in OPENING_RULES:
+        if re.search(pattern, out):
+            out = re.sub(pattern, _pick(options, rng), out, count=1)
+            break
+    for noun, options in NOUN_SYNONYMS.items():
+        if re.search(rf"\b{noun}\b", out) and rng.random() < 0.5:
+            out = re.sub(rf"\b{noun}\b", _pick(options, rng), out)
+    return _pick(TIME_WORDS, rng) + out
+
+
+@dataclass(frozen=True)
+class LanguagePlanSample:
+    variation: str
+    instruction: str
+    plan: list[list[str]]  # sub-tasks, each a list of step instructions
+    source_levels: tuple[str, ...]
+    paraphrased: bool
+
+
+class LanguagePlanDataset(torch.utils.data.Dataset):
+    """All (instruction paraphrase, plan) pairs of the chosen levels' variations, each once with the
+    canonical plan and `plan_paraphrases` times with template-paraphrased steps. Deterministic given `seed`."""
+
+    def __init__(self, levels: tuple[str, ...] = ("train",), plan_paraphrases: int = 2, seed: int = 0):
+        self.levels = tuple(levels)
+        rng = np.random.default_rng(seed)
+        variations = [v for level in self.levels for v in level_variations(level) if is_implemented(v)]
+        self.samples: list[LanguagePlanSample] = []
+        for variation in dict.fromkeys(variations):
+            task = make_task(variation)
+            plan = task.plan().to_json()
+            for instruction in task.instructions():
+                self.samples.append(LanguagePlanSample(variation, instruction, plan, self.levels, False))
+                for _ in range(plan_paraphrases):
+                    new = [[paraphrase_step(step, rng) for step in sub] for sub in plan]
+                    self.samples.append(LanguagePlanSample(variation, instruction, new, self.levels, True))
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __getitem__(self, i: int) -> LanguagePlanSample:
+        return self.samples[i]
+
+
+def collate_language_plans(batch: list[LanguagePlanSample]) -> dict[str, list]:
+    return {"variation": [s.variation for s in batch], "instruction": [s.instruction for s in batch],
+            "plan": [s.plan for s in batch], "source_levels": [s.source_levels for s in batch]}
