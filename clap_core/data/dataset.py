@@ -9,7 +9,8 @@ from pathlib import Path
 from typing import Iterator
 
 from ..errors import ClapError, CorruptDataError
-from .episode import FORMAT_VERSION, Episode, episode_filename, read_episode
+from .archive import FORMAT_VERSION
+from .episode import Episode, episode_filename, read_episode
 
 META, INDEX, FAILED = "meta.json", "episodes.jsonl", "failed.jsonl"
 

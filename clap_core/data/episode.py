@@ -10,9 +10,6 @@ Depth is stored as float32, so the compression is lossless.
 
 from __future__ import annotations
 
-import json
-import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,8 +19,8 @@ from ..errors import CorruptDataError
 from ..sim.action import Action
 from ..tasks.base import Keyframe
 from ..tasks.env import Observation
+from .archive import read_archive, write_archive
 
-FORMAT_VERSION = 1
 CAMERA_FIELDS = ("rgb", "depth", "object_id", "link_id", "intrinsics", "extrinsics")
 
 
@@ -64,9 +61,7 @@ def episode_filename(task_id: str, seed: int) -> str:
 
 
 def write_episode(path: Path, episode: Episode) -> None:
-    """Write atomically: a temporary file in the same folder, renamed once complete."""
     meta = {
-        "format_version": FORMAT_VERSION,
         "task": episode.task,
         "variation": episode.variation,
         "seed": episode.seed,
@@ -82,39 +77,20 @@ def write_episode(path: Path, episode: Episode) -> None:
     arrays["obs_action"] = episode.obs_action.astype(np.int32)
     arrays["obs_is_keyframe"] = episode.obs_is_keyframe.astype(bool)
     arrays["actions"] = np.stack([kf.action.to_array() for kf in episode.keyframes])
-    arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **arrays)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_archive(path, arrays, meta)
 
 
 def read_episode(path: Path) -> Episode:
     """Read and validate one episode file; any damage is reported as CorruptDataError naming the file."""
-    path = Path(path)
-    if not path.exists():
-        raise CorruptDataError(f"episode file {path} is missing")
+    arrays, meta = read_archive(path, "episode")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(bytes(data["meta"]).decode())
-            if meta.get("format_version") != FORMAT_VERSION:
-                raise CorruptDataError(
-                    f"episode file {path} has format version {meta.get('format_version')}, "
-                    f"this clap reads version {FORMAT_VERSION}")
-            observations = {k[4:]: data[k] for k in data.files if k.startswith("obs/")}
-            obs_action, obs_is_keyframe, actions = data["obs_action"], data["obs_is_keyframe"], data["actions"]
-    except CorruptDataError:
-        raise
-    except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, json.JSONDecodeError) as e:
-        raise CorruptDataError(f"episode file {path} is corrupt or truncated ({type(e).__name__}: {e})") from None
-    keyframes = [
-        Keyframe(Action.from_array(a), step, {k: tuple(v) for k, v in objs.items()}, sub)
-        for a, step, objs, sub in zip(actions, meta["steps"], meta["objects"], meta["subtasks"])
-    ]
-    return Episode(meta["task"], meta["variation"], meta["seed"], meta["instruction"], meta["plan"],
-                   tuple(meta["cameras"]), observations, obs_action, obs_is_keyframe, keyframes, meta["extra"])
-
+        observations = {k[4:]: v for k, v in arrays.items() if k.startswith("obs/")}
+        keyframes = [
+            Keyframe(Action.from_array(a), step, {k: tuple(v) for k, v in objs.items()}, sub)
+            for a, step, objs, sub in zip(arrays["actions"], meta["steps"], meta["objects"], meta["subtasks"])
+        ]
+        return Episode(meta["task"], meta["variation"], meta["seed"], meta["instruction"], meta["plan"],
+                       tuple(meta["cameras"]), observations, arrays["obs_action"], arrays["obs_is_keyframe"],
+                       keyframes, meta["extra"])
+    except (KeyError, ValueError) as e:
+        raise CorruptDataError(f"episode file {path} lacks a field ({type(e).__name__}: {e})") from None
