@@ -46,12 +46,12 @@ class DoorParams:
     lever_radius: float = 0.009  # a round bar, so that it can be pinched from any side
     lever_standoff: float = 0.07  # bar centre in front of the leaf: room for the top of the hand
     lever_grip: float = 0.065  # grasp point along the bar from the spindle
-    lever_travel: float = np.radians(35.0)
-    latch_arm: float = 0.08  # cam height above the spindle
-    latch_overlap: float = 0.02  # how far the cam's foot reaches behind the post
+    lever_travel: float = np.radians(45.0)
+    latch_arm: float = 0.04  # cam height above the spindle
+    latch_overlap: float = 0.025  # how far the cam's foot reaches behind the post
     lever_spring_torque: float = 0.5  # N m, returns the released lever up
-    frame_rgba: Rgba = (0.36, 0.24, 0.14, 1.0)
-    leaf_rgba: Rgba = (0.74, 0.58, 0.38, 1.0)
+    frame_rgba: Rgba = (0.30, 0.20, 0.12, 1.0)
+    leaf_rgba: Rgba = (0.90, 0.88, 0.82, 1.0)  # painted, to stand out from the wooden table
     handle_rgba: Rgba = (0.78, 0.78, 0.80, 1.0)
 
     def __post_init__(self):
