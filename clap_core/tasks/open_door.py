@@ -14,7 +14,7 @@ from .registry import register
 OPEN_ANGLE = np.radians(30.0)  # success: the leaf turned at least this far
 PULL_TO = np.radians(45.0)
 PRESS_TO = np.radians(38.0)  # the latch clears the post from about 29 degrees
-PRESS_STEP = np.radians(40.0)  # the lever turns in one move: its grasp point is only 6.5 cm from the spindle
+PRESS_STEP = np.radians(20.0)  # two moves: the grasp is 6.5 cm from the spindle, so the chords stray < 1 mm
 # The gripper comes at the bar from the front and above, pitched down: a level approach this low would
 # drive the Panda's wrist (joint 6) to its limit. The fingers pinch the round bar across its length.
 GRASP_PITCH = np.radians(50.0)
