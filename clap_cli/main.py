@@ -77,15 +77,17 @@ def collect(
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
     image_size: Optional[int] = typer.Option(None, help="camera resolution in pixels (default 256)"),
     followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
+    object_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes per variation instead of demonstrations"),
     config: Optional[Path] = typer.Option(None, help="YAML file with CollectConfig fields; flags override it"),
 ):
-    """Record expert demonstrations (successful episodes only) into a dataset folder."""
+    """Record expert demonstrations (successful episodes only), or object-position scenes, into a dataset folder."""
     from clap_core.config import resolve_config
     from clap_core.data.collect import CollectConfig, collect as run_collect
 
     cfg = resolve_config(CollectConfig, config, level=level, tasks=split_names(tasks) or None,
                          episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
-                         image_size=image_size, followup_observations=followup_observations)
+                         image_size=image_size, followup_observations=followup_observations,
+                         object_scenes=object_scenes)
     total, outcomes = run_collect(out_dir, cfg)
     kept, failed = 0, []
     with progress_bar() as progress:
@@ -98,8 +100,9 @@ def collect(
             progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
     for f in failed:
         console.print(f"[yellow]expert failed[/] {f.variation} seed {f.seed}: {f.reason}")
-    console.print(f"{out_dir}: {kept} new episodes kept, {len(failed)} failed; "
-                  f"{total == 0 and 'nothing left to do' or 'done'}")
+    what = "object scenes" if cfg.object_scenes else "episodes"
+    console.print(f"{out_dir}: {kept} new {what} kept, {len(failed)} failed"
+                  + ("; nothing left to do" if total == 0 else ""))
 
 
 @app.command()

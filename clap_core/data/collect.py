@@ -1,5 +1,6 @@
-"""`clap collect`: expert demonstrations of the chosen variations, several worker processes each with
-its own PyBullet client. Rerunning the same command resumes: settled (variation, seed) pairs are skipped."""
+"""`clap collect`: expert demonstrations of the chosen variations (or, with `object_scenes`, object-position
+scenes), several worker processes each with its own PyBullet client. Rerunning the same command resumes:
+settled (variation, seed) pairs are skipped."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from ..tasks.env import EnvConfig, TaskEnv
 from ..tasks.registry import is_implemented, level_variations, resolve
 from .dataset import Dataset
 from .episode import episode_filename, write_episode
+from .object_scenes import object_scene_filename, record_object_scene, write_object_scene
 from .recording import RecordingConfig, record_expert_episode
 
 
@@ -29,6 +31,15 @@ class CollectConfig:
     cameras: tuple[str, ...] = CAMERA_NAMES
     followup_observations: int = 5
     followup_interval_s: float = 0.05
+    object_scenes: int = 0  # > 0: record this many object-position scenes per variation instead of demonstrations
+
+    @property
+    def kind(self) -> str:
+        return "object_scenes" if self.object_scenes else "episodes"
+
+    @property
+    def per_variation(self) -> int:
+        return self.object_scenes or self.episodes_per_variation
 
     def __post_init__(self):
         if self.episodes_per_variation < 1:
@@ -37,6 +48,8 @@ class CollectConfig:
             raise ValueError("workers must be at least 1")
         if not 16 <= self.image_size <= 1024:
             raise ValueError("image_size must be between 16 and 1024")
+        if self.object_scenes < 0:
+            raise ValueError("object_scenes must be >= 0")
         if self.followup_observations < 0:
             raise ValueError("followup_observations must be >= 0")
         object.__setattr__(self, "tasks", tuple(self.tasks))
@@ -73,25 +86,29 @@ def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
     env = _worker_envs.get(variation)
     if env is None:
         env = _worker_envs[variation] = TaskEnv(variation, _env_config(config))
+    if config.kind == "object_scenes":
+        scene = record_object_scene(env, seed)
+        write_object_scene(Path(root) / object_scene_filename(variation, seed), scene)
+        return EpisodeOutcome(variation, seed, True), Dataset.object_scene_row(scene)
     rec = RecordingConfig(config.followup_observations, config.followup_interval_s)
     episode, reason = record_expert_episode(env, seed, rec)
     if episode is None:
         return EpisodeOutcome(variation, seed, False, reason), None
     write_episode(Path(root) / episode_filename(variation, seed), episode)
-    return EpisodeOutcome(variation, seed, True), Dataset.index_row(episode)
+    return EpisodeOutcome(variation, seed, True), Dataset.episode_row(episode)
 
 
 def plan_jobs(dataset: Dataset, config: CollectConfig) -> list[tuple[str, int]]:
-    done = dataset.done()
-    return [(v, config.seed + i) for v in selected_variations(config) for i in range(config.episodes_per_variation)
+    done = dataset.done(config.kind)
+    return [(v, config.seed + i) for v in selected_variations(config) for i in range(config.per_variation)
             if (v, config.seed + i) not in done]
 
 
 def collect(out_dir: Path, config: CollectConfig) -> tuple[int, Iterator[EpisodeOutcome]]:
-    """The number of episodes still to run and an iterator over their outcomes as they finish
-    (each is on disk and in the index when yielded)."""
-    jobs_variations = selected_variations(config)  # validate names before touching the disk
-    dataset = Dataset.create(out_dir, config_dict(config) | {"variations": jobs_variations})
+    """The number of episodes (or scenes) still to record and an iterator over their outcomes as they
+    finish (each is on disk and in the index when yielded)."""
+    variations = selected_variations(config)  # validate names before touching the disk
+    dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
     jobs = plan_jobs(dataset, config)
 
     def run() -> Iterator[EpisodeOutcome]:
@@ -105,7 +122,7 @@ def collect(out_dir: Path, config: CollectConfig) -> tuple[int, Iterator[Episode
         try:
             for outcome, row in results:
                 if outcome.success:
-                    dataset.add(row)
+                    dataset.add(config.kind, row)
                 else:
                     dataset.add_failure(outcome.variation, outcome.seed, outcome.reason)
                 yield outcome

@@ -1,5 +1,10 @@
-"""A dataset folder: `meta.json` (format version, the resolved collection config), `episodes.jsonl`
-(one line per kept episode), `failed.jsonl` (expert failures, with the reason) and the episode files."""
+"""A dataset folder:
+
+    meta.json              format version, the resolved config of each collection kind that wrote here
+    episodes.jsonl         one line per kept expert episode          (files under episodes/)
+    failed.jsonl           expert failures, with the reason
+    object_scenes.jsonl    one line per object-position scene        (files under object_scenes/)
+"""
 
 from __future__ import annotations
 
@@ -11,8 +16,11 @@ from typing import Iterator
 from ..errors import ClapError, CorruptDataError
 from .archive import FORMAT_VERSION
 from .episode import Episode, episode_filename, read_episode
+from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
 
-META, INDEX, FAILED = "meta.json", "episodes.jsonl", "failed.jsonl"
+META, FAILED = "meta.json", "failed.jsonl"
+INDEX = {"episodes": "episodes.jsonl", "object_scenes": "object_scenes.jsonl"}
+CAMERA_SETTINGS = ("image_size", "cameras")
 
 
 def write_json_atomic(path: Path, obj) -> None:
@@ -24,40 +32,42 @@ def write_json_atomic(path: Path, obj) -> None:
 def _read_jsonl(path: Path) -> list[dict]:
     if not path.exists():
         return []
+    lines = path.read_text().splitlines()
     rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    for n, line in enumerate(lines, 1):
         if not line.strip():
             continue
         try:
             rows.append(json.loads(line))
         except json.JSONDecodeError:
-            # an interrupted append leaves at most a partial last line; anything else is damage
-            if n == len(path.read_text().splitlines()):
+            if n == len(lines):  # an interrupted append leaves at most a partial last line
                 break
             raise CorruptDataError(f"{path} line {n} is not valid JSON") from None
     return rows
 
 
 class Dataset:
-    """Opens an existing dataset folder or creates one. Appends to the index are single lines written
-    by one process (the collector's main process), so an interrupted run loses at most that line."""
+    """Opens an existing dataset folder or creates one. Index lines are appended by one process (the
+    collector's main process) after the record's file is complete, so an interrupted run loses at most
+    that line, and the record is collected again."""
 
     def __init__(self, root: Path | str):
         self.root = Path(root)
 
     @classmethod
-    def create(cls, root: Path | str, config: dict) -> "Dataset":
+    def create(cls, root: Path | str, kind: str, config: dict) -> "Dataset":
+        """Open or start a dataset for `kind` (episodes | object_scenes), refusing other camera settings."""
         ds = cls(root)
-        ds.root.mkdir(parents=True, exist_ok=True)
         meta_path = ds.root / META
-        if meta_path.exists():
-            existing = ds.meta()
-            if existing["config"].get("image_size") != config.get("image_size") or \
-                    existing["config"].get("cameras") != config.get("cameras"):
-                raise ClapError(f"{ds.root} holds a dataset collected with other camera settings "
-                                f"({existing['config'].get('image_size')} px); use another folder")
-        else:
-            write_json_atomic(meta_path, {"format_version": FORMAT_VERSION, "config": config})
+        meta = ds.meta() if meta_path.exists() else {"format_version": FORMAT_VERSION, "configs": {}}
+        for other in meta["configs"].values():
+            if any(other.get(k) != config.get(k) for k in CAMERA_SETTINGS):
+                raise ClapError(f"{ds.root} holds data collected with other camera settings "
+                                f"({other.get('image_size')} px, {other.get('cameras')}); use another folder")
+        if kind not in meta["configs"]:
+            meta["configs"][kind] = config
+            ds.root.mkdir(parents=True, exist_ok=True)
+            write_json_atomic(meta_path, meta)
         return ds
 
     def meta(self) -> dict:
@@ -72,25 +82,31 @@ class Dataset:
             raise CorruptDataError(f"{path}: format version {meta.get('format_version')}, expected {FORMAT_VERSION}")
         return meta
 
-    def index(self) -> list[dict]:
-        return _read_jsonl(self.root / INDEX)
+    def index(self, kind: str = "episodes") -> list[dict]:
+        return _read_jsonl(self.root / INDEX[kind])
 
     def failures(self) -> list[dict]:
         return _read_jsonl(self.root / FAILED)
 
-    def done(self) -> set[tuple[str, int]]:
-        """(variation id, seed) pairs already settled: kept episodes whose file exists, and expert failures."""
-        kept = {(r["id"], r["seed"]) for r in self.index() if (self.root / r["file"]).exists()}
-        return kept | {(r["id"], r["seed"]) for r in self.failures()}
+    def done(self, kind: str = "episodes") -> set[tuple[str, int]]:
+        """(variation id, seed) pairs already settled: records whose file exists, and expert failures."""
+        kept = {(r["id"], r["seed"]) for r in self.index(kind) if (self.root / r["file"]).exists()}
+        failed = {(r["id"], r["seed"]) for r in self.failures()} if kind == "episodes" else set()
+        return kept | failed
 
     @staticmethod
-    def index_row(episode: Episode) -> dict:
+    def episode_row(episode: Episode) -> dict:
         return {"id": episode.id, "task": episode.task, "variation": episode.variation, "seed": episode.seed,
                 "file": episode_filename(episode.id, episode.seed), "instruction": episode.instruction,
                 "keyframes": len(episode.keyframes), "observations": len(episode.obs_action)}
 
-    def add(self, row: dict) -> None:
-        self._append(INDEX, row)
+    @staticmethod
+    def object_scene_row(scene: ObjectScene) -> dict:
+        return {"id": scene.id, "task": scene.task, "variation": scene.variation, "seed": scene.seed,
+                "file": object_scene_filename(scene.id, scene.seed), "objects": len(scene.objects)}
+
+    def add(self, kind: str, row: dict) -> None:
+        self._append(INDEX[kind], row)
 
     def add_failure(self, variation_id: str, seed: int, reason: str) -> None:
         self._append(FAILED, {"id": variation_id, "seed": seed, "reason": reason})
@@ -108,3 +124,8 @@ class Dataset:
         self.meta()
         for row in self.index():
             yield read_episode(self.root / row["file"])
+
+    def object_scenes(self) -> Iterator[ObjectScene]:
+        self.meta()
+        for row in self.index("object_scenes"):
+            yield read_object_scene(self.root / row["file"])

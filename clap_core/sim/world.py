@@ -36,6 +36,7 @@ class World:
             egl = pkgutil.get_loader("eglRenderer")
             pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.client)
         self.bodies: dict[str, int] = {}
+        self.descriptions: dict[str, str] = {}
         self.step_callbacks: list[Callable[[], None]] = []
         self.sim_time = 0.0
         self.reset()
@@ -54,9 +55,10 @@ class World:
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=c)
         self.bodies = {}
+        self.descriptions: dict[str, str] = {}
         self.sim_time = 0.0
         floor = pb.loadURDF("plane.urdf", physicsClientId=c)
-        self.bodies["floor"] = floor
+        self.add("floor", floor)
         tx, ty = TABLE_SIZE
         table = load_urdf(
             self,
@@ -65,7 +67,7 @@ class World:
             fixed=True,
         )
         pb.changeDynamics(table, -1, lateralFriction=0.6, physicsClientId=c)
-        self.bodies["table"] = table
+        self.add("table", table)
 
     def close(self) -> None:
         if self.client is not None and pb.isConnected(self.client):
@@ -95,11 +97,18 @@ class World:
         self.step(self.physics.settle_steps if steps is None else steps)
 
     # ----------------------------------------------------------------- bodies
-    def add(self, name: str, body_id: int) -> int:
+    def add(self, name: str, body_id: int, description: str | None = None) -> int:
+        """Register a body under a unique name; `description` is how a person would call it ("red block"),
+        by default the name with spaces."""
         if name in self.bodies:
             raise ValueError(f"a body named {name!r} is already in the world")
         self.bodies[name] = body_id
+        self.descriptions[name] = description or name.replace("_", " ")
         return body_id
+
+    def scene_objects(self) -> dict[str, int]:
+        """Bodies placed by the task: everything but the floor, the table and the robot."""
+        return {n: b for n, b in self.bodies.items() if n not in ("floor", "table", "robot")}
 
     def name_of(self, body_id: int) -> str | None:
         for name, bid in self.bodies.items():

@@ -25,8 +25,8 @@ def dataset(tmp_path_factory):
 
 def test_dataset_reads_back_every_field(dataset):
     ds = Dataset(dataset)
-    meta = ds.meta()
-    assert meta["config"]["image_size"] == 32 and meta["config"]["followup_observations"] == 2
+    config = ds.meta()["configs"]["episodes"]
+    assert config["image_size"] == 32 and config["followup_observations"] == 2
     episodes = list(ds.episodes())
     assert sorted((e.id, e.seed) for e in episodes) == [("pick_and_lift+2", 0), ("pick_and_lift+2", 1),
                                                        ("push_button+0", 0), ("push_button+0", 1)]

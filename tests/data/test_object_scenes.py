@@ -1,0 +1,49 @@
+import numpy as np
+import pytest
+
+from clap_core.data.collect import CollectConfig, collect
+from clap_core.data.dataset import Dataset
+from clap_core.data.object_scenes import record_object_scene
+from clap_core.sim.cameras import CameraConfig
+from clap_core.tasks.env import EnvConfig, TaskEnv
+
+
+@pytest.fixture(scope="module")
+def env():
+    env = TaskEnv("pick_and_lift+0", EnvConfig(cameras=CameraConfig(48)))
+    yield env
+    env.close()
+
+
+def test_scene_is_moved_rigidly_and_positions_are_the_objects(env):
+    env.reset(5)
+    before = {env.world.descriptions[n]: env.world.pose(b)[0] for n, b in env.world.scene_objects().items()}
+    scene = record_object_scene(env, 5)
+    assert set(scene.objects) == set(before)
+    assert scene.transform["yaw"] != 0.0
+    # a rigid planar motion keeps the distances between the objects
+    names = sorted(n for n in before if n != "target")
+    for a, b in zip(names, names[1:]):
+        d_before = np.linalg.norm(before[a][:2] - before[b][:2])
+        d_after = np.linalg.norm(np.subtract(scene.objects[a], scene.objects[b])[:2])
+        assert abs(d_before - d_after) < 0.01
+    # every recorded block is seen where it is said to be: its segmentation pixels in the front camera
+    front = scene.cameras.index("front")
+    body = env.world.bodies["block"]
+    assert (scene.observation["object_id"][front] == body).any()
+
+
+def test_same_seed_same_scene(env):
+    a, b = record_object_scene(env, 9), record_object_scene(env, 9)
+    assert a.objects == b.objects
+    np.testing.assert_array_equal(a.observation["rgb"], b.observation["rgb"])
+
+
+def test_collect_object_scenes_into_a_dataset_and_resume(tmp_path):
+    config = CollectConfig(tasks=("stack_blocks+30", "push_button+0"), object_scenes=2, image_size=32)
+    total, outcomes = collect(tmp_path, config)
+    assert total == 4 and all(o.success for o in outcomes)
+    scenes = list(Dataset(tmp_path).object_scenes())
+    assert len(scenes) == 4 and all(s.observation["rgb"].shape == (4, 32, 32, 3) for s in scenes)
+    assert Dataset(tmp_path).meta()["configs"]["object_scenes"]["object_scenes"] == 2
+    assert collect(tmp_path, config)[0] == 0
