@@ -23,6 +23,7 @@ from .world import World
 class MotionConfig:
     joint_step: float = 0.05  # rad, resolution of collision checking along a joint path
     cartesian_step: float = 0.01  # m, spacing of IK waypoints on a straight Cartesian move
+    cartesian_rotation_step: float = 0.1  # rad, the same for the turn of a Cartesian move (a twist in place)
     penetration_tolerance: float = 0.002  # m, contact deeper than this is a collision
     rrt_iterations: int = 1500
     rrt_step: float = 0.3  # rad
@@ -127,7 +128,9 @@ class MotionPlanner:
     def _plan_cartesian(self, start, action: Action):
         pos0, quat0 = self.robot.grasp_pose()
         target = np.asarray(action.position)
-        n = max(1, int(np.ceil(np.linalg.norm(target - pos0) / self.config.cartesian_step)))
+        turn = 2 * np.arccos(min(1.0, abs(float(np.dot(quat0, action.quaternion)))))
+        n = max(1, int(np.ceil(np.linalg.norm(target - pos0) / self.config.cartesian_step)),
+                int(np.ceil(turn / self.config.cartesian_rotation_step)))
         path, q = [start], start
         for t in np.linspace(0, 1, n + 1)[1:]:
             quat = pb.getQuaternionSlerp(quat0, action.quaternion, t)
