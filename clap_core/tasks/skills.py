@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..sim.action import Action
+from ..sim.robot import TOP_DOWN
+from ..sim.transforms import matrix_from_quat
 from .base import Keyframe
 
 Objects = dict[str, tuple[float, float, float]]
@@ -14,6 +16,13 @@ def keyframe(position, quat, gripper_open: bool, step: str, objects: Objects, ig
              subtask: int = 0) -> Keyframe:
     return Keyframe(Action(tuple(position), tuple(quat), gripper_open, ignore_collisions), step,
                     {k: tuple(float(x) for x in v) for k, v in objects.items()}, subtask)
+
+
+def wrist_central(closing) -> np.ndarray:
+    """Of a closing direction's two senses (the fingers are symmetric), the one nearer the home pose's: the
+    last wrist joint then stays mid-range, top-down or pointing forward, with no roll in between."""
+    closing = np.asarray(closing, dtype=np.float64)
+    return closing if np.dot(closing, matrix_from_quat(TOP_DOWN)[:, 1]) >= 0 else -closing
 
 
 def up(position, dz: float) -> np.ndarray:

@@ -1,0 +1,95 @@
+"""put_groceries_in_cupboard: pick the named grocery item from the table and put it into the cupboard.
+
+Also home of `pick_and_shelve`, the expert skill every task that puts an object into a shelf unit uses.
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+import pybullet as pb
+
+from ..sim.assets import load_urdf
+from ..sim.assets.groceries import GROCERIES
+from ..sim.assets.shelves import CUPBOARD, ShelfUnit, box_corners
+from ..sim.transforms import gripper_quat, matrix_from_quat, quat_from_yaw
+from .base import Keyframe, LanguagePlan, Task
+from .registry import register
+from .scene import sample_positions
+from .skills import keyframe, pick, wrist_central
+
+UNSEEN = ("mustard bottle", "sugar box")  # L2 items of this task: never in training scenes
+DISTRACTORS = 3
+ITEM_REGION = ((0.05, -0.30), (0.36, 0.30))  # in front of the cupboard
+# The hand carries an object into a compartment pointing down by this much: a horizontal hand sits at the
+# Panda's wrist limits, and a tilted one leans a tall object's top inwards, so that it falls inside.
+INSERT_TILT = np.radians(45)
+
+
+def pick_and_shelve(env, body: str, grasp_position, grasp_closing, half_extents, unit: ShelfUnit, compartment: int,
+                    depth: float, steps: tuple[str, ...], objects) -> Iterator[Keyframe]:
+    """Six keyframes: reach above the object, grasp it from above with the fingers closing along
+    `grasp_closing` (horizontal), lift it; then turn the hand to point into the compartment in front of its
+    opening (collision-checked), carry the object straight in until its centre is `depth` behind the opening,
+    release it, and back straight out."""
+    reach, grasp, lift, carry, put, withdraw = steps
+    approach = np.cos(INSERT_TILT) * unit.inward - np.sin(INSERT_TILT) * np.array([0.0, 0.0, 1.0])
+    closing = wrist_central(unit.lateral)
+    quat = gripper_quat(approach, closing)
+    # grasp in the sense nearer the closing used to insert: the wrist then rolls a quarter turn at most
+    grasp_closing = np.asarray(grasp_closing) * (1.0 if np.dot(grasp_closing, closing) >= 0 else -1.0)
+    yield from pick(grasp_position, gripper_quat((0.0, 0.0, -1.0), grasp_closing), (reach, grasp, lift), objects)
+    # the held object's corners relative to the grasp link, read from the simulator after the lift
+    hand_pos, hand_quat = env.robot.grasp_pose()
+    rel_pos, rel_quat = pb.multiplyTransforms(*pb.invertTransform(hand_pos, hand_quat), *env.world.pose(body))
+    corners = box_corners(half_extents, rel_pos, rel_quat)
+    outside, inside = unit.insertion(compartment, corners @ matrix_from_quat(quat).T, depth)
+    yield keyframe(outside, quat, False, carry, objects)
+    yield keyframe(inside, quat, True, put, objects, ignore_collisions=True)
+    yield keyframe(outside, quat, True, withdraw, objects, ignore_collisions=True)
+
+
+@register
+class PutGroceriesInCupboard(Task):
+    name = "put_groceries_in_cupboard"
+    variations = {0: "crackers box", 3: "soup can"}
+
+    def instructions(self):
+        g = self.param
+        return [f"put the {g} in the cupboard", f"pick up the {g} and place it in the cupboard",
+                f"move the {g} into the cupboard", f"put away the {g} in the cupboard",
+                f"grasp the {g} and put it inside the cupboard"]
+
+    def plan(self):
+        g = self.param
+        return LanguagePlan(((f"move above the {g}", f"grasp the {g}", f"lift the {g}",
+                              f"move the {g} in front of the cupboard", f"put the {g} into the cupboard",
+                              "move the gripper back out of the cupboard"),))
+
+    def build(self, env, rng):
+        world = env.world
+        self.cupboard = ShelfUnit(world, CUPBOARD, (rng.uniform(0.58, 0.64), rng.uniform(-0.1, 0.1)),
+                                  rng.uniform(-np.pi / 9, np.pi / 9), "cupboard")
+        others = [g for g in GROCERIES if g not in (self.param, *UNSEEN)]
+        items = [GROCERIES[self.param]] + [GROCERIES[g] for g in rng.choice(others, DISTRACTORS, replace=False)]
+        spots = sample_positions(rng, [g.footprint_radius for g in items], region=ITEM_REGION,
+                                 taken=[self.cupboard.approach_disc(0.12)])
+        for item, spot in zip(items, spots):
+            quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
+            body = load_urdf(world, item.urdf(), tuple(spot + [0, 0, item.half_extents[2]]), tuple(quat))
+            world.add(item.name, body)
+
+    def success(self, env):
+        return self.cupboard.contains(0, env.world.pose(self.param)[0])
+
+    def expert(self, env):
+        item = GROCERIES[self.param]
+        pos, quat = env.world.pose(item.name)
+        # a box across its thin side; a round item across the cupboard, so that the hand only pitches to turn
+        closing = matrix_from_quat(quat)[:, 0] if item.kind == "box" else self.cupboard.lateral
+        top = pos[2] + item.half_extents[2]
+        grasp = np.array([pos[0], pos[1], top - min(0.025, item.half_extents[2])])
+        objects = {item.name: pos, "cupboard": self.cupboard.compartment_centre(0)}
+        yield from pick_and_shelve(env, item.name, grasp, closing, item.half_extents, self.cupboard, 0,
+                                   CUPBOARD.inner_depth / 2, self.plan().steps, objects)
