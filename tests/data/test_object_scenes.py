@@ -47,3 +47,18 @@ def test_collect_object_scenes_into_a_dataset_and_resume(tmp_path):
     assert len(scenes) == 4 and all(s.observation["rgb"].shape == (4, 32, 32, 3) for s in scenes)
     assert Dataset(tmp_path).meta()["configs"]["object_scenes"]["object_scenes"] == 2
     assert collect(tmp_path, config)[0] == 0
+
+
+def test_object_position_samples_point_at_the_objects(tmp_path):
+    from clap_core.data.object_positions import ObjectPositionDataset
+    from clap_core.geometry import ViewGeometry
+
+    list(collect(tmp_path, CollectConfig(tasks=("pick_and_lift+0",), object_scenes=1, image_size=64))[1])
+    sample = ObjectPositionDataset(tmp_path, ViewGeometry(resolution=96))[0]
+    assert sample["object_pixels"].shape == (len(sample["object_names"]), 3, 2)
+    top = 0  # the top view sees every block on the table: the block's pixel is drawn in its own colour
+    for name, pixel, inside in zip(sample["object_names"], sample["object_pixels"], sample["object_inside"]):
+        if name == "block" and inside:
+            u, v = (int(round(float(c))) for c in pixel[top])
+            red = sample["views_rgb"][top, :, v, u]
+            assert red[0] > 0.6 and red[1] < 0.3 and red[2] < 0.3

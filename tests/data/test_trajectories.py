@@ -1,0 +1,83 @@
+import numpy as np
+import pytest
+import torch
+from torch.utils.data import DataLoader
+
+from clap_core.data.collect import CollectConfig, collect
+from clap_core.data.dataset import Dataset
+from clap_core.data.trajectories import INITIAL_STEP, TrajectoryConfig, TrajectoryDataset, collate_trajectories
+from clap_core.geometry import ViewGeometry
+
+GEOMETRY = ViewGeometry(resolution=64)
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("traj")
+    list(collect(root, CollectConfig(tasks=("pick_and_lift+0",), episodes_per_variation=1, image_size=48,
+                                     followup_observations=2))[1])
+    return root
+
+
+def test_one_sample_per_kept_observation_paired_with_the_next_keyframe(root):
+    episode = next(Dataset(root).episodes())
+    everything = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY))
+    keyframes_only = TrajectoryDataset(root, TrajectoryConfig(followups=0, geometry=GEOMETRY))
+    assert len(everything) == len(episode.obs_action)
+    assert len(keyframes_only) == len(episode.keyframes)
+    for i, kf in enumerate(episode.keyframes):
+        sample = keyframes_only[i]
+        assert sample["step"] == kf.step and sample["is_keyframe"]
+        assert sample["previous_step"] == (INITIAL_STEP if i == 0 else episode.keyframes[i - 1].step)
+        assert sample["subtask_plan"] == episode.plan[kf.subtask]
+        assert sample["instruction"] == episode.instruction
+
+
+def test_without_noise_or_augmentation_the_keypoint_is_the_zoomed_views_centre(root):
+    ds = TrajectoryDataset(root, TrajectoryConfig(followups=0, augment=None, centre_noise=0.0, geometry=GEOMETRY))
+    episode = next(Dataset(root).episodes())
+    for i, kf in enumerate(episode.keyframes):
+        sample = ds[i]
+        np.testing.assert_allclose(sample["keypoint"].numpy(), kf.action.position, atol=1e-6)
+        centre_pixel = (GEOMETRY.resolution - 1) / 2
+        np.testing.assert_allclose(sample["zoom_keypoint_pixels"].numpy(), centre_pixel, atol=0.5)
+        assert sample["views_rgb"].shape == (3, 3, 64, 64) and sample["zoom_mask"].shape == (3, 64, 64)
+        assert sample["views_mask"].float().mean() > 0.05  # the table and objects are drawn
+
+
+def test_zoom_centre_noise_is_bounded_and_keypoint_follows_the_zoom(root):
+    ds = TrajectoryDataset(root, TrajectoryConfig(augment=None, centre_noise=0.05, geometry=GEOMETRY))
+    for i in range(len(ds)):
+        s = ds[i]
+        offset = s["zoom_centre"] - s["keypoint"]
+        assert offset.abs().max() <= 0.05 + 1e-6
+        pivot = torch.as_tensor(GEOMETRY.centre, dtype=torch.float32)
+        torch.testing.assert_close(s["zoom_keypoint"], pivot + 4 * (s["keypoint"] - s["zoom_centre"]))
+
+
+def test_augmentation_moves_keypoint_and_objects_together(root):
+    plain = TrajectoryDataset(root, TrajectoryConfig(followups=0, augment=None, centre_noise=0.0, geometry=GEOMETRY))
+    moved = TrajectoryDataset(root, TrajectoryConfig(followups=0, centre_noise=0.0, geometry=GEOMETRY))
+    for i in range(len(plain)):
+        a, b = plain[i], moved[i]
+        for name in a["objects"]:
+            da = torch.linalg.norm(a["objects"][name] - a["keypoint"])
+            db = torch.linalg.norm(b["objects"][name] - b["keypoint"])
+            assert abs(float(da - db)) < 1e-4
+    assert any(not torch.allclose(plain[i]["keypoint"], moved[i]["keypoint"]) for i in range(len(plain)))
+
+
+def test_draws_are_deterministic_per_seed_epoch_and_index(root):
+    a = TrajectoryDataset(root, TrajectoryConfig(seed=3, geometry=GEOMETRY))
+    b = TrajectoryDataset(root, TrajectoryConfig(seed=3, geometry=GEOMETRY))
+    torch.testing.assert_close(a[2]["zoom_rgb"], b[2]["zoom_rgb"])
+    torch.testing.assert_close(a[2]["action"], b[2]["action"])
+    b.set_epoch(1)
+    assert not torch.equal(a[2]["zoom_centre"], b[2]["zoom_centre"])
+
+
+def test_collate_batches_tensors_and_keeps_text(root):
+    ds = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY))
+    batch = next(iter(DataLoader(ds, batch_size=3, collate_fn=collate_trajectories)))
+    assert batch["zoom_rgb"].shape == (3, 3, 3, 64, 64) and batch["action"].shape == (3, 9)
+    assert len(batch["step"]) == 3 and isinstance(batch["objects"][0], dict)
