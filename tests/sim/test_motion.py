@@ -65,6 +65,9 @@ def test_grasp_holds_block_through_contact_attachment(sim):
     assert planner.move(Action((0.3, 0.0, TABLE_HEIGHT + 0.12), quat, True)).ok
     assert planner.move(Action((0.3, 0.0, TABLE_HEIGHT + 0.02), quat, False, ignore_collisions=True)).ok
     assert robot.attachment is not None and robot.attachment.body == block
+    left, right = (world.joint_position(robot.id, j) for j in (9, 10))
+    assert abs(left - right) < 1e-3  # the gear constraint keeps the fingers symmetric
+    assert abs(robot.finger_width() - 0.04) < 0.004  # they stopped on the 4 cm block
     assert planner.move(Action((0.3, 0.0, TABLE_HEIGHT + 0.25), quat, False, ignore_collisions=True)).ok
     assert world.pose(block)[0][2] > TABLE_HEIGHT + 0.2
     assert planner.move(Action((0.3, 0.0, TABLE_HEIGHT + 0.25), quat, True)).ok  # open: it falls
