@@ -23,6 +23,11 @@ COLORS: dict[str, tuple[float, float, float]] = {
     "white": (1.0, 1.0, 1.0),
 }
 
+# Colours GemBench names beyond RLBench's list. Kept apart from COLORS so that `palette` never offers them
+# as distractors and the scenes sampled from it stay as they were.
+EXTRA_COLORS: dict[str, tuple[float, float, float]] = {
+    "pink": (1.0, 0.6, 0.75),
+}
 
 
 def palette(exclude) -> list[str]:
@@ -31,5 +36,10 @@ def palette(exclude) -> list[str]:
     return [c for c in COLORS if c not in set(exclude)]
 
 
+def in_words(names) -> str:
+    """Colour names as a list in words, for instructions: "red, blue and yellow"."""
+    return ", ".join(names[:-1]) + f" and {names[-1]}"
+
+
 def rgba(name: str, alpha: float = 1.0) -> tuple[float, float, float, float]:
-    return (*COLORS[name], alpha)
+    return (*(COLORS[name] if name in COLORS else EXTRA_COLORS[name]), alpha)

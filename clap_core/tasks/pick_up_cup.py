@@ -25,7 +25,7 @@ ON_TABLE = 0.01  # a distractor's bottom higher than this was lifted or knocked 
 @register
 class PickUpCup(Task):
     name = "pick_up_cup"
-    variations = {8: "magenta", 9: "silver", 11: "orange"}
+    variations = {8: "magenta", 9: "silver", 10: "gray", 11: "orange", 12: "olive", 13: "purple"}
 
     def instructions(self):
         c = self.param
@@ -51,23 +51,24 @@ class PickUpCup(Task):
         others_down = all(h < ON_TABLE for name, h in heights.items() if name != "cup")
         return heights["cup"] > LIFTED and others_down
 
-    def _rim_grasp(self, env) -> tuple[np.ndarray, float]:
-        """The middle of the wall segment whose outside has the most room from the other cups (10 cm or more
-        counts as free, and among free sides the one facing the robot wins), and the radial direction the
-        fingers close along."""
-        centre, quat = env.world.pose("cup")  # the centre of mass lies on the cup's axis
-        rim_top = env.world.aabb("cup")[1][2]
-        angles = CUP.segment_angles + yaw_of(quat)
-        outward = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-        outer_finger = centre[:2] + outward * (CUP.radius + FINGER_REACH)
-        others = np.array([env.world.pose(name)[0][:2] for name in self.cups[1:]])
-        room = np.linalg.norm(outer_finger[:, None] - others[None], axis=2).min(axis=1) - CUP.radius
-        facing_robot = -outward[:, 0]
-        best = int(np.argmax(np.minimum(room, 0.1) + 0.01 * facing_robot))
-        rim = np.array([*(centre[:2] + outward[best] * CUP.wall_radius), rim_top - GRASP_DEPTH])
-        return rim, float(angles[best])
-
     def expert(self, env):
-        grasp, closing = self._rim_grasp(env)
+        grasp, closing = rim_grasp(env, "cup", self.cups[1:], CUP)
         objects = {f"{self.param} cup": env.world.pose("cup")[0]}
         yield from pick(grasp, top_down_quat(closing), self.plan().steps, objects)
+
+
+def rim_grasp(env, cup: str, others: list[str], geometry: CupGeometry) -> tuple[np.ndarray, float]:
+    """Where to grasp `cup`: the middle of the wall segment whose outside has the most room from the `others`
+    cups (10 cm or more counts as free, and among free sides the one facing the robot wins), and the radial
+    direction the fingers close along."""
+    centre, quat = env.world.pose(cup)  # the centre of mass lies on the cup's axis
+    rim_top = env.world.aabb(cup)[1][2]
+    angles = geometry.segment_angles + yaw_of(quat)
+    outward = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    outer_finger = centre[:2] + outward * (geometry.rim_radius + FINGER_REACH)
+    other_centres = np.array([env.world.pose(name)[0][:2] for name in others])
+    room = np.linalg.norm(outer_finger[:, None] - other_centres[None], axis=2).min(axis=1) - geometry.rim_radius
+    facing_robot = -outward[:, 0]
+    best = int(np.argmax(np.minimum(room, 0.1) + 0.01 * facing_robot))
+    rim = np.array([*(centre[:2] + outward[best] * geometry.wall_radius(GRASP_DEPTH)), rim_top - GRASP_DEPTH])
+    return rim, float(angles[best])

@@ -7,11 +7,39 @@ import numpy as np
 from ..sim.assets import link_index, load_urdf
 from ..sim.assets.objects import BUTTON_TRAVEL, button_urdf
 from ..sim.transforms import quat_from_yaw, top_down_quat
-from .base import LanguagePlan, Task
+from .base import Keyframe, LanguagePlan, Task
 from .colors import rgba
 from .registry import register
 from .scene import sample_positions
 from .skills import keyframe, up
+
+BUTTON_ROOM = 0.05  # the square base's half diagonal, whatever its turn
+PRESSED = -0.6 * BUTTON_TRAVEL  # a cap this far down counts as pressed
+
+
+def add_button(env, name: str, colour: str, position, rng: np.random.Generator) -> int:
+    """A button turned at random, facing the robot within 45 degrees; returns the index of its cap link."""
+    quat = quat_from_yaw(rng.uniform(-np.pi / 4, np.pi / 4))
+    body = load_urdf(env.world, button_urdf(rgba(colour)), tuple(position), tuple(quat), fixed=True)
+    env.world.add(name, body)
+    return link_index(env.world, body, "cap")
+
+
+def is_pressed(env, button: str, cap: int) -> bool:
+    return env.world.joint_position(button, cap) < PRESSED
+
+
+def cap_top(env, button: str, cap: int) -> np.ndarray:
+    lo, hi = env.world.aabb(button, cap)
+    return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+
+
+def press(top, steps: tuple[str, str], objects, subtask: int = 0) -> list[Keyframe]:
+    """Move above the cap's `top` with the fingers closed, then push the cap down by its full travel."""
+    quat = top_down_quat(0.0)
+    move, push = steps
+    return [keyframe(up(top, 0.08), quat, False, move, objects, subtask=subtask),
+            keyframe(up(top, -BUTTON_TRAVEL), quat, False, push, objects, ignore_collisions=True, subtask=subtask)]
 
 
 @register
@@ -29,23 +57,12 @@ class PushButton(Task):
         return LanguagePlan(((f"move above the {c} button", f"press the {c} button down"),))
 
     def build(self, env, rng):
-        (pos,) = sample_positions(rng, [0.05])
-        quat = quat_from_yaw(rng.uniform(-np.pi / 4, np.pi / 4))
-        body = load_urdf(env.world, button_urdf(rgba(self.param)), tuple(pos), tuple(quat), fixed=True)
-        env.world.add("button", body)
-        self.cap = link_index(env.world, body, "cap")
-
-    def _cap_top(self, env) -> np.ndarray:
-        lo, hi = env.world.aabb("button", self.cap)
-        return np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]])
+        (pos,) = sample_positions(rng, [BUTTON_ROOM])
+        self.cap = add_button(env, "button", self.param, pos, rng)
 
     def success(self, env):
-        return env.world.joint_position("button", self.cap) < -0.6 * BUTTON_TRAVEL
+        return is_pressed(env, "button", self.cap)
 
     def expert(self, env):
-        top = self._cap_top(env)
-        objects = {f"{self.param} button": top}
-        quat = top_down_quat(0.0)
-        move, press = self.plan().steps
-        yield keyframe(up(top, 0.08), quat, False, move, objects)
-        yield keyframe(up(top, -BUTTON_TRAVEL), quat, False, press, objects, ignore_collisions=True)
+        top = cap_top(env, "button", self.cap)
+        yield from press(top, self.plan().steps, {f"{self.param} button": top})

@@ -12,6 +12,7 @@ from .base import Task
 from .levels import LEVELS
 
 _TASKS: dict[str, type[Task]] = {}
+_loaded = False
 # Modules of this package that hold the task API and its machinery, not task families.
 _INFRASTRUCTURE = {"base", "colors", "env", "levels", "registry", "scene", "skills"}
 
@@ -24,13 +25,16 @@ def register(cls: type[Task]) -> type[Task]:
 
 
 def _load_all() -> None:
-    if _TASKS:
+    # a flag, not `if _TASKS`: importing one task module directly registers it before the others are loaded
+    global _loaded
+    if _loaded:
         return
     from . import __path__ as package_path
 
     for module in pkgutil.iter_modules(package_path):
         if module.name not in _INFRASTRUCTURE:
             importlib.import_module(f"{__package__}.{module.name}")
+    _loaded = True
 
 
 def task_classes() -> dict[str, type[Task]]:

@@ -25,8 +25,8 @@ TARGET = 0.08  # side of a target square
 SLIDE_AFTER_PUSH = 0.007  # how far the block glides on once the pusher stops (measured at 0.3 m/s)
 RING = (0.12, 0.15)  # distance range from the block to each target's centre
 BLOCK_REGION = ((0.22, -0.10), (0.32, 0.10))  # keeps every target reachable at table height
-TRAINED_TARGETS = ("green", "blue")
-# Colours of the two targets that are not a training variation's: never pink or yellow, the L2 targets.
+TRAINED_TARGETS = ("green", "blue")  # in every scene
+# Colours of the remaining targets, unless the variation names an L2 one: never pink or yellow, the L2 targets.
 OTHER_TARGETS = ("red", "orange", "white", "purple")
 PUSHER_HALF_DEPTH = 0.011  # closed fingertips, from the grasp link to their face along the push
 PUSH_HEIGHT = 0.018  # grasp link above the table: fingertips about 1 cm up, below the block's middle
@@ -45,7 +45,7 @@ def _support(block_yaw: float, direction: np.ndarray) -> float:
 @register
 class SlideBlockToColorTarget(Task):
     name = "slide_block_to_color_target"
-    variations = {0: "green", 1: "blue"}
+    variations = {0: "green", 1: "blue", 2: "pink", 3: "yellow"}
 
     def instructions(self):
         c = self.param
@@ -63,7 +63,9 @@ class SlideBlockToColorTarget(Task):
         block_quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
         body = world.add("block", load_urdf(world, block_urdf((BLOCK,) * 3, rgba(BLOCK_COLOUR)),
                                             (*block, TABLE_HEIGHT + BLOCK / 2), tuple(block_quat)))
-        colours = rng.permutation([*TRAINED_TARGETS, *rng.choice(OTHER_TARGETS, size=2, replace=False)])
+        named = () if self.param in TRAINED_TARGETS else (self.param,)
+        others = rng.choice(OTHER_TARGETS, size=4 - len(TRAINED_TARGETS) - len(named), replace=False)
+        colours = rng.permutation([*TRAINED_TARGETS, *named, *others])
         angles = rng.uniform(-np.pi, np.pi) + np.arange(4) * np.pi / 2
         distances = rng.uniform(*RING, size=4)
         for colour, angle, distance in zip(colours, angles, distances):

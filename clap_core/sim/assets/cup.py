@@ -2,7 +2,8 @@
 
 The wall is a ring of thin boxes rather than a mesh so that PyBullet collides with the true hollow
 shape (a convex hull would fill the cup) and a gripper can close on the rim wall, one finger inside
-and one outside. The body frame is at the centre of the cup's bottom face.
+and one outside. A flared cup (rim wider than the bottom) has its segments leaning outwards, so that
+identical cups nest. The body frame is at the centre of the cup's bottom face.
 """
 
 from __future__ import annotations
@@ -18,10 +19,11 @@ Rgba = tuple[float, float, float, float]
 
 @dataclass(frozen=True)
 class CupGeometry:
-    radius: float = 0.045  # outer radius
+    radius: float = 0.045  # outer radius at the bottom
     height: float = 0.09
     wall: float = 0.005  # wall and base thickness
     segments: int = 20
+    flare: float = 0.0  # how much wider the rim is than the bottom (outer radius); > 0 makes cups nest
 
     @property
     def segment_angles(self) -> np.ndarray:
@@ -29,21 +31,39 @@ class CupGeometry:
         return np.arange(self.segments) * (2 * np.pi / self.segments)
 
     @property
-    def wall_radius(self) -> float:
-        """Distance from the axis to the middle of the wall: where the fingers close on it."""
-        return self.radius - self.wall / 2
+    def rim_radius(self) -> float:
+        return self.radius + self.flare
+
+    @property
+    def lean(self) -> float:
+        """Angle of the wall from the vertical."""
+        return float(np.arctan2(self.flare, self.height - self.wall))
+
+    def wall_radius(self, below_rim: float = 0.0) -> float:
+        """Distance from the axis to the middle of the wall, `below_rim` under the rim: where the fingers
+        close on it."""
+        return self.rim_radius - self.wall / (2 * np.cos(self.lean)) - below_rim * np.tan(self.lean)
+
+    @property
+    def nest_rise(self) -> float:
+        """How much higher a flared cup stands inside an identical one than on the table: its outer wall
+        rests on the other's inner wall, one wall thickness further in."""
+        return self.wall / np.sin(self.lean)
 
 
 def cup_urdf(rgba: Rgba, geometry: CupGeometry = CupGeometry(), mass: float = 0.1) -> str:
     g = geometry
     base = Shape("cylinder", (g.radius, g.wall), xyz=(0.0, 0.0, g.wall / 2), rgba=rgba)
-    # Segments as long as the outer chord, so that neighbours meet on the outside without gaps.
-    chord = 2 * g.radius * np.tan(np.pi / g.segments)
+    # Segments as long as the outer chord at the rim, so that neighbours meet on the outside without gaps.
+    chord = 2 * g.rim_radius * np.tan(np.pi / g.segments)
     wall_height = g.height - g.wall
+    # each segment's middle: half a wall thickness in from the outer surface's middle, across the leaning wall
+    lean = g.lean
+    radial = g.radius + g.flare / 2 - g.wall / 2 * np.cos(lean)
+    z = g.wall + wall_height / 2 + g.wall / 2 * np.sin(lean)
     walls = [
-        Shape("box", (g.wall, chord, wall_height),
-              xyz=(g.wall_radius * np.cos(a), g.wall_radius * np.sin(a), g.wall + wall_height / 2),
-              rpy=(0.0, 0.0, a), rgba=rgba)
+        Shape("box", (g.wall, chord, wall_height / np.cos(lean)), xyz=(radial * np.cos(a), radial * np.sin(a), z),
+              rpy=(0.0, lean, a), rgba=rgba)
         for a in g.segment_angles
     ]
     return urdf_text("cup", [Link("base", [base, *walls], mass)])
