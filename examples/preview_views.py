@@ -19,7 +19,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from clap_core.data.dataset import Dataset  # noqa: E402
-from clap_core.geometry import CropZoom, ViewGeometry, Views, fuse, project, render_views, stack_frames  # noqa: E402
+from clap_core.geometry import (CropZoom, ViewGeometry, Views, fuse_observation, project, render_views,  # noqa: E402
+                                stack_frames)
 from clap_core.sim.cameras import CameraConfig  # noqa: E402
 from clap_core.tasks.base import Keyframe  # noqa: E402
 from clap_core.tasks.env import EnvConfig, TaskEnv  # noqa: E402
@@ -77,7 +78,7 @@ def main():
     else:
         observation, keyframe, title = live_observation(args.task, args.seed, args.image_size)
     geometry = ViewGeometry()
-    cloud = fuse(**observation, bounds=None)
+    cloud = fuse_observation(observation, bounds=None)
     keypoint = np.asarray(keyframe.action.position)
     zoom = CropZoom.around(keypoint, geometry, args.zoom)
     objects = {name: np.asarray(p) for name, p in keyframe.objects.items()}

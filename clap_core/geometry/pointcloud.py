@@ -7,7 +7,7 @@ the bounds): a batch of observations fuses into one (B, C*H*W, 3) tensor that th
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 import torch
@@ -17,6 +17,7 @@ from ..sim.world import SCENE_BOUNDS
 from .views import Bounds
 
 MAX_DEPTH = FAR - 0.01  # the renderer's far plane: pixels that saw nothing
+CAMERA_ARRAYS = ("rgb", "depth", "intrinsics", "extrinsics")
 
 
 class PointCloud(NamedTuple):
@@ -29,8 +30,7 @@ class PointCloud(NamedTuple):
 
 def stack_frames(frames: dict[str, CameraFrame]) -> dict[str, np.ndarray]:
     """Live camera frames -> the arrays `fuse` takes (the layout episodes store: camera axis first)."""
-    return {name: np.stack([getattr(frame, name) for frame in frames.values()])
-            for name in ("rgb", "depth", "intrinsics", "extrinsics")}
+    return {name: np.stack([getattr(frame, name) for frame in frames.values()]) for name in CAMERA_ARRAYS}
 
 
 def fuse(rgb, depth, intrinsics, extrinsics, bounds: Bounds | None = SCENE_BOUNDS,
@@ -64,6 +64,13 @@ def fuse(rgb, depth, intrinsics, extrinsics, bounds: Bounds | None = SCENE_BOUND
     world = world.transpose(-3, -2).reshape(*batch, 3, -1)  # cameras side by side: (..., 3, C*H*W)
     colors = torch.as_tensor(rgb, device=depth.device)
     return PointCloud(world.transpose(-1, -2), colors.reshape(*batch, -1, 3))
+
+
+def fuse_observation(observation: Mapping[str, np.ndarray], **options) -> PointCloud:
+    """`fuse` the camera arrays of an observation as episodes store it (`Episode.keyframe_observation(k)`,
+    or an episode's `observations` with their leading observation axis) or as `stack_frames` makes it;
+    other fields (gripper pose, segmentation...) are ignored. `options` go to `fuse`."""
+    return fuse(*(observation[name] for name in CAMERA_ARRAYS), **options)
 
 
 def compact(cloud: PointCloud) -> PointCloud:

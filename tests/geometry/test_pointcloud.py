@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from clap_core.geometry import PointCloud, compact, fuse, pad_clouds, stack_frames, voxel_downsample
+from clap_core.geometry import PointCloud, compact, fuse, fuse_observation, pad_clouds, stack_frames, voxel_downsample
 from clap_core.sim.cameras import fused_point_cloud
 from clap_core.sim.world import SCENE_BOUNDS
 
@@ -28,6 +28,14 @@ def test_fusion_is_batched_over_observations(cube_scene):
         assert torch.allclose(batch.points[i], single.points, atol=1e-6, equal_nan=True)
         assert torch.equal(batch.colors[i], single.colors)
     assert torch.allclose(batch.points[1], batch.points[0] + torch.tensor([0, 0, 0.1]), atol=1e-5, equal_nan=True)
+
+
+def test_a_stored_observation_fuses_with_its_other_fields_ignored(cube_scene):
+    frames, _, _, _ = cube_scene
+    stored = dict(stack_frames(frames), object_id=np.zeros((3, 128, 128), np.int32), gripper_open=True)
+    cloud, reference = fuse_observation(stored), fuse(**stack_frames(frames))
+    assert torch.equal(cloud.colors, reference.colors)
+    assert torch.allclose(cloud.points, reference.points, equal_nan=True)
 
 
 def test_padding_and_compacting_round_trip():
