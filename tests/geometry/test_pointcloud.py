@@ -1,5 +1,4 @@
 import numpy as np
-import pytest
 import torch
 
 from clap_core.geometry import PointCloud, compact, fuse, fuse_observation, pad_clouds, stack_frames, voxel_downsample
@@ -48,7 +47,6 @@ def test_padding_and_compacting_round_trip():
 
 
 def test_voxel_downsampling_averages_each_voxel(cube_scene):
-    pytest.importorskip("open3d", exc_type=ImportError)
     frames, _, _, _ = cube_scene
     cloud = compact(fuse(**stack_frames(frames)))
     down = voxel_downsample(cloud, voxel_size=0.02)
