@@ -11,7 +11,7 @@ import numpy as np
 import pybullet as pb
 
 from ..sim.assets import load_urdf
-from ..sim.assets.groceries import GROCERIES
+from ..sim.assets.groceries import GROCERIES, Grocery
 from ..sim.assets.shelves import CUPBOARD, ShelfUnit, box_corners
 from ..sim.transforms import gripper_quat, matrix_from_quat, quat_from_yaw
 from .base import Keyframe, LanguagePlan, Task
@@ -19,7 +19,8 @@ from .registry import register
 from .scene import sample_positions
 from .skills import keyframe, pick, wrist_central
 
-UNSEEN = ("mustard bottle", "sugar box")  # L2 items of this task: never in training scenes
+# L2 items of this task: never in training scenes, and never a distractor (their own scenes show the usual items)
+UNSEEN = ("mustard bottle", "sugar box")
 DISTRACTORS = 3
 ITEM_REGION = ((0.05, -0.30), (0.36, 0.30))  # in front of the cupboard
 # The hand carries an object into a compartment pointing down by this much: a horizontal hand sits at the
@@ -28,32 +29,53 @@ INSERT_TILT = np.radians(45)
 
 
 def pick_and_shelve(env, body: str, grasp_position, grasp_closing, half_extents, unit: ShelfUnit, compartment: int,
-                    depth: float, steps: tuple[str, ...], objects) -> Iterator[Keyframe]:
+                    depth: float, steps: tuple[str, ...], objects, across: float = 0.0,
+                    subtask: int = 0) -> Iterator[Keyframe]:
     """Six keyframes: reach above the object, grasp it from above with the fingers closing along
     `grasp_closing` (horizontal), lift it; then turn the hand to point into the compartment in front of its
-    opening (collision-checked), carry the object straight in until its centre is `depth` behind the opening,
-    release it, and back straight out."""
+    opening (collision-checked), carry the object straight in until its centre is `depth` behind the opening
+    and `across` from its middle, release it, and back straight out."""
     reach, grasp, lift, carry, put, withdraw = steps
     approach = np.cos(INSERT_TILT) * unit.inward - np.sin(INSERT_TILT) * np.array([0.0, 0.0, 1.0])
     closing = wrist_central(unit.lateral)
     quat = gripper_quat(approach, closing)
     # grasp in the sense nearer the closing used to insert: the wrist then rolls a quarter turn at most
     grasp_closing = np.asarray(grasp_closing) * (1.0 if np.dot(grasp_closing, closing) >= 0 else -1.0)
-    yield from pick(grasp_position, gripper_quat((0.0, 0.0, -1.0), grasp_closing), (reach, grasp, lift), objects)
+    yield from pick(grasp_position, gripper_quat((0.0, 0.0, -1.0), grasp_closing), (reach, grasp, lift), objects,
+                    subtask=subtask)
     # the held object's corners relative to the grasp link, read from the simulator after the lift
     hand_pos, hand_quat = env.robot.grasp_pose()
     rel_pos, rel_quat = pb.multiplyTransforms(*pb.invertTransform(hand_pos, hand_quat), *env.world.pose(body))
     corners = box_corners(half_extents, rel_pos, rel_quat)
-    outside, inside = unit.insertion(compartment, corners @ matrix_from_quat(quat).T, depth)
-    yield keyframe(outside, quat, False, carry, objects)
-    yield keyframe(inside, quat, True, put, objects, ignore_collisions=True)
-    yield keyframe(outside, quat, True, withdraw, objects, ignore_collisions=True)
+    outside, inside = unit.insertion(compartment, corners @ matrix_from_quat(quat).T, depth, across)
+    yield keyframe(outside, quat, False, carry, objects, subtask=subtask)
+    yield keyframe(inside, quat, True, put, objects, ignore_collisions=True, subtask=subtask)
+    yield keyframe(outside, quat, True, withdraw, objects, ignore_collisions=True, subtask=subtask)
+
+
+def shelve_grocery(env, item: Grocery, cupboard: ShelfUnit, steps: tuple[str, ...], objects, across: float = 0.0,
+                   subtask: int = 0) -> Iterator[Keyframe]:
+    """`pick_and_shelve` for a grocery item standing on the table: grasped near its top, a box across its
+    thin side, a round item across the cupboard (the hand then only pitches to turn), and let go midway in."""
+    pos, quat = env.world.pose(item.name)
+    closing = matrix_from_quat(quat)[:, 0] if item.kind == "box" else cupboard.lateral
+    top = pos[2] + item.half_extents[2]
+    grasp = np.array([pos[0], pos[1], top - min(0.025, item.half_extents[2])])
+    yield from pick_and_shelve(env, item.name, grasp, closing, item.half_extents, cupboard, 0,
+                               cupboard.spec.inner_depth / 2, steps, objects, across, subtask)
+
+
+def grocery_steps(item: str) -> tuple[str, ...]:
+    """The step instructions of putting one grocery item into the cupboard."""
+    return (f"move above the {item}", f"grasp the {item}", f"lift the {item}",
+            f"move the {item} in front of the cupboard", f"put the {item} into the cupboard",
+            "move the gripper back out of the cupboard")
 
 
 @register
 class PutGroceriesInCupboard(Task):
     name = "put_groceries_in_cupboard"
-    variations = {0: "crackers box", 3: "soup can"}
+    variations = {0: "crackers box", 3: "soup can", 7: "mustard bottle", 8: "sugar box"}
 
     def instructions(self):
         g = self.param
@@ -62,10 +84,7 @@ class PutGroceriesInCupboard(Task):
                 f"grasp the {g} and put it inside the cupboard"]
 
     def plan(self):
-        g = self.param
-        return LanguagePlan(((f"move above the {g}", f"grasp the {g}", f"lift the {g}",
-                              f"move the {g} in front of the cupboard", f"put the {g} into the cupboard",
-                              "move the gripper back out of the cupboard"),))
+        return LanguagePlan((grocery_steps(self.param),))
 
     def build(self, env, rng):
         world = env.world
@@ -84,12 +103,5 @@ class PutGroceriesInCupboard(Task):
         return self.cupboard.contains(0, env.world.pose(self.param)[0])
 
     def expert(self, env):
-        item = GROCERIES[self.param]
-        pos, quat = env.world.pose(item.name)
-        # a box across its thin side; a round item across the cupboard, so that the hand only pitches to turn
-        closing = matrix_from_quat(quat)[:, 0] if item.kind == "box" else self.cupboard.lateral
-        top = pos[2] + item.half_extents[2]
-        grasp = np.array([pos[0], pos[1], top - min(0.025, item.half_extents[2])])
-        objects = {item.name: pos, "cupboard": self.cupboard.compartment_centre(0)}
-        yield from pick_and_shelve(env, item.name, grasp, closing, item.half_extents, self.cupboard, 0,
-                                   CUPBOARD.inner_depth / 2, self.plan().steps, objects)
+        objects = {self.param: env.world.pose(self.param)[0], "cupboard": self.cupboard.compartment_centre(0)}
+        yield from shelve_grocery(env, GROCERIES[self.param], self.cupboard, self.plan().steps, objects)

@@ -7,7 +7,7 @@ facing local -x. Loaded with yaw 0 the opening therefore faces the robot, which 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -79,6 +79,8 @@ class ShelfSpec:
 # pointing down into it, wide enough for the hand's 21 cm across its fingers.
 CUPBOARD = ShelfSpec(inner_width=0.40, inner_depth=0.24, compartment_heights=(0.25,), wall=0.015, plinth=0.03,
                      rgba=(0.86, 0.82, 0.72, 1.0))
+# A cupboard that holds several groceries side by side: room across for the hand at every item's place.
+LARGE_CUPBOARD = replace(CUPBOARD, inner_width=0.56)
 # A safe: thick steel walls, three shelves (bottom, middle, top).
 SAFE = ShelfSpec(inner_width=0.32, inner_depth=0.22, compartment_heights=(0.15, 0.15, 0.15), wall=0.02,
                  rgba=(0.3, 0.32, 0.35, 1.0))
@@ -131,17 +133,19 @@ class ShelfUnit:
         x, y = front[:2] - radius * self.inward[:2]
         return float(x), float(y), radius
 
-    def insertion(self, index: int, held_corners, depth: float, clearance: float = 0.01,
+    def insertion(self, index: int, held_corners, depth: float, across: float = 0.0, clearance: float = 0.01,
                   standoff: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
         """Where to hold the grasp link to put an object into compartment `index`: (outside, inside)
         positions along the inward direction. `held_corners` are the corners of the held object relative to
         the grasp link, expressed in world axes, at the orientation the hand will keep while inserting.
-        Inside, the object's centre is `depth` behind the opening and midway across, its lowest corner
-        `clearance` above the floor; outside, its front is `standoff` before the opening."""
+        Inside, the object's centre is `depth` behind the opening and `across` from the middle along
+        `lateral`, its lowest corner `clearance` above the floor; outside, its front is `standoff` before
+        the opening."""
         lo, _ = self.spec.compartment_bounds(index)
         local = np.asarray(held_corners) @ self.rotation  # unit axes: x inward, z up
         centre = (local.min(axis=0) + local.max(axis=0)) / 2
-        inside_local = np.array([lo[0] + depth - centre[0], -centre[1], lo[2] + clearance - local[:, 2].min()])
+        inside_local = np.array([lo[0] + depth - centre[0], across - centre[1],
+                                 lo[2] + clearance - local[:, 2].min()])
         outside_local = inside_local.copy()
         outside_local[0] = lo[0] - standoff - local[:, 0].max()
         return self.to_world(outside_local), self.to_world(inside_local)
