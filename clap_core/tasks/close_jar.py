@@ -75,7 +75,8 @@ def seat_and_twist(env, body: str, held_point, seat, steps: tuple[str, str, str,
 @register
 class CloseJar(Task):
     name = "close_jar"
-    variations = {15: "azure", 16: "violet"}
+    # training variations first, then the L2 ones (UNSEEN): a bare task name means a training one
+    variations = {15: "azure", 16: "violet", 3: "green", 4: "blue"}
 
     def instructions(self):
         c = self.param

@@ -20,7 +20,8 @@ LAMP_RGBA = (0.85, 0.82, 0.7, 1.0)
 @register
 class LightBulbIn(Task):
     name = "light_bulb_in"
-    variations = {17: "rose", 19: "white"}
+    # training variations first, then the L2 ones (UNSEEN): a bare task name means a training one
+    variations = {17: "rose", 19: "white", 1: "maroon", 2: "lime"}
 
     def instructions(self):
         c = self.param

@@ -99,7 +99,8 @@ def fold(angle: float) -> float:
 @register
 class ReachAndDrag(Task):
     name = "reach_and_drag"
-    variations = {14: "teal", 18: "black"}
+    # training variations first, then the L2 ones (UNSEEN): a bare task name means a training one
+    variations = {14: "teal", 18: "black", 5: "navy", 7: "cyan"}
 
     def instructions(self):
         c = self.param

@@ -18,15 +18,16 @@ Rgba = tuple[float, float, float, float]
 
 
 def ring_shapes(inner_radius: float, thickness: float, height: float, z: float, rgba: Rgba,
-                segments: int = 16) -> list[Shape]:
-    """A circular wall standing on the plane `z - height / 2`, centred on the z axis. Segments are as long
-    as the outer chord, so that neighbours meet on the outside without gaps."""
-    outer = inner_radius + thickness
+                segments: int = 16, flare: float = 0.0) -> list[Shape]:
+    """A circular wall between the planes `z -+ height / 2`, centred on the z axis, with `inner_radius` at
+    mid-height. `flare` (rad) leans the wall outwards towards the bottom, making a frustum (a lamp shade).
+    Segments are as long as the widest outer chord, so that neighbours meet on the outside without gaps."""
+    outer = inner_radius + thickness + height / 2 * np.tan(flare)
     middle = inner_radius + thickness / 2
     chord = 2 * outer * np.tan(np.pi / segments)
     return [
-        Shape("box", (thickness, chord, height), xyz=(middle * np.cos(a), middle * np.sin(a), z),
-              rpy=(0.0, 0.0, a), rgba=rgba)
+        Shape("box", (thickness, chord, height / np.cos(flare)), xyz=(middle * np.cos(a), middle * np.sin(a), z),
+              rpy=(0.0, -flare, a), rgba=rgba)
         for a in np.arange(segments) * (2 * np.pi / segments)
     ]
 
