@@ -7,6 +7,7 @@ import json
 import os
 import zipfile
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -30,8 +31,10 @@ def write_archive(path: Path, arrays: dict[str, np.ndarray], meta: dict) -> None
         tmp.unlink(missing_ok=True)
 
 
-def read_archive(path: Path, kind: str) -> tuple[dict[str, np.ndarray], dict]:
-    """All arrays and the header; any damage is a CorruptDataError naming the file (`kind` says what it is)."""
+def read_archive(path: Path, kind: str, select: Callable[[str], bool] | None = None
+                 ) -> tuple[dict[str, np.ndarray], dict]:
+    """The arrays whose names pass `select` (all by default: each is decompressed only when read) and the
+    header; any damage is a CorruptDataError naming the file (`kind` says what it is)."""
     path = Path(path)
     if not path.exists():
         raise CorruptDataError(f"{kind} file {path} is missing")
@@ -41,7 +44,7 @@ def read_archive(path: Path, kind: str) -> tuple[dict[str, np.ndarray], dict]:
             if meta.get("format_version") != FORMAT_VERSION:
                 raise CorruptDataError(f"{kind} file {path} has format version {meta.get('format_version')}, "
                                        f"this clap reads version {FORMAT_VERSION}")
-            arrays = {k: data[k] for k in data.files if k != "meta"}
+            arrays = {k: data[k] for k in data.files if k != "meta" and (select is None or select(k))}
     except CorruptDataError:
         raise
     except (zipfile.BadZipFile, EOFError, OSError, ValueError, KeyError, json.JSONDecodeError) as e:

@@ -73,18 +73,23 @@ def write_episode(path: Path, episode: Episode) -> None:
         "subtasks": [kf.subtask for kf in episode.keyframes],
         "extra": episode.extra,
     }
-    arrays = {f"obs/{k}": v for k, v in episode.observations.items()}
+    # one archive member per observation and field, so that a sample reads only its own observation
+    arrays = {f"obs/{k}/{i:05d}": v[i] for k, v in episode.observations.items() for i in range(len(v))}
     arrays["obs_action"] = episode.obs_action.astype(np.int32)
     arrays["obs_is_keyframe"] = episode.obs_is_keyframe.astype(bool)
     arrays["actions"] = np.stack([kf.action.to_array() for kf in episode.keyframes])
     write_archive(path, arrays, meta)
 
 
-def read_episode(path: Path) -> Episode:
-    """Read and validate one episode file; any damage is reported as CorruptDataError naming the file."""
-    arrays, meta = read_archive(path, "episode")
+def read_episode(path: Path, with_observations: bool = True) -> Episode:
+    """Read and validate one episode file (without its observations if not needed: they are most of its
+    size); any damage is reported as CorruptDataError naming the file."""
+    arrays, meta = read_archive(path, "episode", None if with_observations else lambda k: not k.startswith("obs/"))
     try:
-        observations = {k[4:]: v for k, v in arrays.items() if k.startswith("obs/")}
+        fields: dict[str, list] = {}
+        for key in sorted(k for k in arrays if k.startswith("obs/")):
+            fields.setdefault(key.split("/")[1], []).append(arrays[key])
+        observations = {name: np.stack(values) for name, values in fields.items()}
         keyframes = [
             Keyframe(Action.from_array(a), step, {k: tuple(v) for k, v in objs.items()}, sub)
             for a, step, objs, sub in zip(arrays["actions"], meta["steps"], meta["objects"], meta["subtasks"])
@@ -94,3 +99,12 @@ def read_episode(path: Path) -> Episode:
                        keyframes, meta["extra"])
     except (KeyError, ValueError) as e:
         raise CorruptDataError(f"episode file {path} lacks a field ({type(e).__name__}: {e})") from None
+
+
+def read_observation(path: Path, index: int) -> dict[str, np.ndarray]:
+    """One observation of an episode file, decompressing nothing else."""
+    suffix = f"/{index:05d}"
+    arrays, _ = read_archive(path, "episode", lambda k: k.startswith("obs/") and k.endswith(suffix))
+    if not arrays:
+        raise CorruptDataError(f"episode file {path} has no observation {index}")
+    return {key.split("/")[1]: value for key, value in arrays.items()}

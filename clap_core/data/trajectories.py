@@ -21,7 +21,7 @@ import torch
 from ..geometry import AugmentConfig, CropZoom, ViewGeometry, augment_sample, fuse, project, render_views
 from ..sim.action import Action
 from .dataset import Dataset
-from .episode import Episode, read_episode
+from .episode import Episode, read_episode, read_observation
 
 INITIAL_STEP = "the robot is currently at the initial state"
 VIEW_FIELDS = ("rgb", "xyz", "depth", "mask")
@@ -35,7 +35,7 @@ class TrajectoryConfig:
     augment: AugmentConfig | None = field(default_factory=AugmentConfig)  # None: no augmentation
     geometry: ViewGeometry = field(default_factory=ViewGeometry)
     seed: int = 0
-    episode_cache: int = 8  # decoded episodes kept per worker: samples of one episode share its arrays
+    episode_cache: int = 64  # episodes whose metadata (keyframes, plan) a worker keeps; observations are read one by one
 
 
 @dataclass(frozen=True)
@@ -50,7 +50,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         self.dataset, self.config, self.epoch = Dataset(root), config, 0
         self.refs: list[_Ref] = []
         for row in self.dataset.index():
-            episode = read_episode(self.dataset.root / row["file"])
+            episode = read_episode(self.dataset.root / row["file"], with_observations=False)
             followups_seen: dict[int, int] = {}
             for i, (k, is_key) in enumerate(zip(episode.obs_action, episode.obs_is_keyframe)):
                 if not is_key:
@@ -58,7 +58,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
                     if followups_seen[int(k)] > config.followups:
                         continue
                 self.refs.append(_Ref(row["file"], i, int(k)))
-        self._load = lru_cache(maxsize=config.episode_cache)(lambda f: read_episode(self.dataset.root / f))
+        self._episode = lru_cache(maxsize=config.episode_cache)(
+            lambda f: read_episode(self.dataset.root / f, with_observations=False))
 
     def set_epoch(self, epoch: int) -> None:
         """New noise and augmentation draws for a new pass over the data."""
@@ -70,8 +71,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> dict:
         ref, cfg = self.refs[index], self.config
         rng = np.random.default_rng([cfg.seed, self.epoch, index])
-        episode: Episode = self._load(ref.file)
-        obs = {name: array[ref.observation] for name, array in episode.observations.items()}
+        episode: Episode = self._episode(ref.file)
+        obs = read_observation(self.dataset.root / ref.file, ref.observation)
         keyframe = episode.keyframes[ref.action]
         cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], cfg.geometry.bounds)
         points, action = cloud.points, keyframe.action
