@@ -4,16 +4,15 @@ settled (variation, seed) pairs are skipped."""
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 from ..config import config_dict
-from ..errors import ClapError
+from ..parallel import run_jobs
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
-from ..tasks.env import EnvConfig, TaskEnv
-from ..tasks.registry import is_implemented, level_variations, resolve
+from ..tasks.env import EnvConfig, process_env
+from ..tasks.registry import select_variations
 from .dataset import Dataset
 from .episode import episode_filename, write_episode
 from .object_scenes import object_scene_filename, record_object_scene, write_object_scene
@@ -64,28 +63,13 @@ class EpisodeOutcome:
     reason: str = ""
 
 
-def selected_variations(config: CollectConfig) -> list[str]:
-    if config.tasks:
-        return list(dict.fromkeys(resolve(t) for t in config.tasks))
-    chosen = level_variations(config.level)
-    missing = [v for v in chosen if not is_implemented(v)]
-    if missing:
-        raise ClapError(f"level {config.level} has variations not implemented yet: {', '.join(missing)}")
-    return list(chosen)
-
-
 def _env_config(config: CollectConfig) -> EnvConfig:
     return EnvConfig(cameras=CameraConfig(config.image_size, config.cameras))
 
 
-_worker_envs: dict[str, TaskEnv] = {}
-
-
 def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
     root, variation, seed, config = args
-    env = _worker_envs.get(variation)
-    if env is None:
-        env = _worker_envs[variation] = TaskEnv(variation, _env_config(config))
+    env = process_env(variation, _env_config(config))
     if config.kind == "object_scenes":
         scene = record_object_scene(env, seed)
         write_object_scene(Path(root) / object_scene_filename(variation, seed), scene)
@@ -100,35 +84,24 @@ def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
 
 def plan_jobs(dataset: Dataset, config: CollectConfig) -> list[tuple[str, int]]:
     done = dataset.done(config.kind)
-    return [(v, config.seed + i) for v in selected_variations(config) for i in range(config.per_variation)
+    return [(v, config.seed + i) for v in select_variations(config.level, config.tasks) for i in range(config.per_variation)
             if (v, config.seed + i) not in done]
 
 
 def collect(out_dir: Path, config: CollectConfig) -> tuple[int, Iterator[EpisodeOutcome]]:
     """The number of episodes (or scenes) still to record and an iterator over their outcomes as they
     finish (each is on disk and in the index when yielded)."""
-    variations = selected_variations(config)  # validate names before touching the disk
+    variations = select_variations(config.level, config.tasks)  # validate names before touching the disk
     dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
     jobs = plan_jobs(dataset, config)
 
     def run() -> Iterator[EpisodeOutcome]:
         args = [(str(out_dir), v, s, config) for v, s in jobs]
-        if config.workers == 1:
-            results = map(_collect_one, args)
-            pool = None
-        else:
-            pool = mp.get_context("spawn").Pool(config.workers)
-            results = pool.imap_unordered(_collect_one, args)
-        try:
-            for outcome, row in results:
-                if outcome.success:
-                    dataset.add(config.kind, row)
-                else:
-                    dataset.add_failure(outcome.variation, outcome.seed, outcome.reason)
-                yield outcome
-        finally:
-            if pool is not None:
-                pool.terminate()
-                pool.join()
+        for outcome, row in run_jobs(_collect_one, args, config.workers):
+            if outcome.success:
+                dataset.add(config.kind, row)
+            else:
+                dataset.add_failure(outcome.variation, outcome.seed, outcome.reason)
+            yield outcome
 
     return len(jobs), run()

@@ -9,7 +9,6 @@ training seeds (0, 1, 2, ... for `clap collect`).
 from __future__ import annotations
 
 import json
-import multiprocessing as mp
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,9 +19,9 @@ from ..errors import ClapError
 from ..policy.base import Policy
 from ..policy.registry import POLICIES, make_policy
 from ..sim.cameras import CameraConfig
-from ..tasks.env import EnvConfig, TaskEnv
-from ..tasks.levels import LEVELS
-from ..tasks.registry import is_implemented, level_variations, resolve
+from ..tasks.env import EnvConfig, process_env
+from ..tasks.registry import level_of, select_variations
+from ..parallel import run_jobs
 from .episode import EpisodeResult, run_episode
 from .video import VideoRecorder
 
@@ -58,23 +57,6 @@ def scene_seed(seed: int, episode: int) -> int:
     return seed * 1000 + episode
 
 
-def level_of(variation: str) -> str:
-    for level in ("train", "l2", "l3", "l4"):
-        if variation in LEVELS[level]:
-            return level
-    return "other"
-
-
-def evaluation_variations(config: EvalConfig) -> list[str]:
-    if config.tasks:
-        return list(dict.fromkeys(resolve(t) for t in config.tasks))
-    chosen = level_variations(config.level)
-    missing = [v for v in chosen if not is_implemented(v)]
-    if missing:
-        raise ClapError(f"level {config.level} has variations not implemented yet: {', '.join(missing)}")
-    return list(chosen)
-
-
 def read_results(out_dir: Path) -> list[dict]:
     path = Path(out_dir) / RESULTS
     if not path.exists():
@@ -96,7 +78,6 @@ class EpisodeJob:
     video: str | None  # path of the mp4 to keep, if any
 
 
-_worker_envs: dict[str, TaskEnv] = {}
 _worker_policy: Policy | None = None
 
 
@@ -105,9 +86,7 @@ def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
     job, config, policy_factory = args
     if _worker_policy is None:
         _worker_policy = policy_factory() if policy_factory else make_policy(config.policy)
-    env = _worker_envs.get(job.variation)
-    if env is None:
-        env = _worker_envs[job.variation] = TaskEnv(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
+    env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
     video = VideoRecorder(env, size=min(config.image_size, 256)) if job.video else None
     result = run_episode(env, _worker_policy, scene_seed(job.seed, job.episode), config.max_steps,
                          after_reset=video.attach if video else None)
@@ -116,9 +95,8 @@ def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
     return job, result
 
 
-def _reset_worker_state():
+def _reset_worker_policy():
     global _worker_policy
-    _worker_envs.clear()
     _worker_policy = None
 
 
@@ -127,7 +105,7 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
     """The number of episodes to run and an iterator over (episode result, the (seed, variation) row
     when that unit became complete and was appended to results.jsonl, else None)."""
     out_dir = Path(out_dir)
-    variations = evaluation_variations(config)
+    variations = select_variations(config.level, config.tasks)
     out_dir.mkdir(parents=True, exist_ok=True)
     saved = out_dir / CONFIG
     resolved = config_dict(config) | {"variations": variations}
@@ -149,31 +127,20 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
 
     def run():
         pending: dict[tuple[str, int], list[EpisodeResult]] = {}
-        args = [(job, config, policy_factory) for job in jobs]
-        pool = None
         if config.workers == 1:
-            _reset_worker_state()
-            results = map(_run_job, args)
-        else:
-            pool = mp.get_context("spawn").Pool(config.workers)
-            results = pool.imap_unordered(_run_job, args)
-        try:
-            for job, result in results:
-                unit = pending.setdefault((job.variation, job.seed), [])
-                unit.append(result)
-                row = None
-                if len(unit) == config.episodes:
-                    row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
-                    with open(out_dir / RESULTS, "a") as f:
-                        f.write(json.dumps(row) + "\n")
-                        f.flush()
-                        os.fsync(f.fileno())
-                    del pending[(job.variation, job.seed)]
-                yield result, row
-        finally:
-            if pool is not None:
-                pool.terminate()
-                pool.join()
+            _reset_worker_policy()  # this process's cached policy may be another run's
+        for job, result in run_jobs(_run_job, [(job, config, policy_factory) for job in jobs], config.workers):
+            unit = pending.setdefault((job.variation, job.seed), [])
+            unit.append(result)
+            row = None
+            if len(unit) == config.episodes:
+                row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
+                with open(out_dir / RESULTS, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+                    f.flush()
+                    os.fsync(f.fileno())
+                del pending[(job.variation, job.seed)]
+            yield result, row
 
     return len(jobs), run()
 

@@ -79,3 +79,15 @@ class TaskEnv:
 
     def close(self) -> None:
         self.world.close()
+
+
+_process_envs: dict[tuple[str, EnvConfig], TaskEnv] = {}
+
+
+def process_env(variation: str, config: EnvConfig) -> TaskEnv:
+    """This process's TaskEnv for a variation and config, made once and reused: each reset rebuilds the
+    scene, so worker processes keep one client per variation instead of connecting for every episode."""
+    key = (variation, config)
+    if key not in _process_envs:
+        _process_envs[key] = TaskEnv(variation, config)
+    return _process_envs[key]

@@ -103,3 +103,20 @@ def resolve(name: str) -> str:
         suggestions.insert(0, best)
     hint = f"; did you mean {', '.join(suggestions[:3])}?" if suggestions else ""
     raise UnknownTaskError(f"unknown task {name!r}{hint} (`clap tasks` lists them all)")
+
+
+def select_variations(level: str, names: tuple[str, ...] = ()) -> list[str]:
+    """What a command runs on: the named variations (resolved leniently, duplicates dropped) if any,
+    else every variation of the level, which must all be implemented."""
+    if names:
+        return list(dict.fromkeys(resolve(n) for n in names))
+    chosen = level_variations(level)
+    missing = [v for v in chosen if not is_implemented(v)]
+    if missing:
+        raise UnknownTaskError(f"level {level} has variations not implemented yet: {', '.join(missing)}")
+    return list(chosen)
+
+
+def level_of(variation_id: str) -> str:
+    """The benchmark level a variation belongs to ("train" for L1), or "other"."""
+    return next((lvl for lvl in ("train", "l2", "l3", "l4") if variation_id in LEVELS[lvl]), "other")
