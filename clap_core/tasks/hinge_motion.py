@@ -1,4 +1,5 @@
-"""Keyframes that carry a grasped part around its hinge: doors, lids, levers, and their reverse actions.
+"""Keyframes that take a hinged part, carry it around its hinge and let it go: doors, lids, levers, and
+their reverse actions.
 
 A part held by the gripper can only move on the circle its revolute joint allows; a straight move
 between two distant points of that circle would fight the hinge. These helpers rotate the grasp pose
@@ -9,10 +10,12 @@ the part while the part turns, and split the turn into chords short enough to st
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import pybullet as pb
 
+from ..sim.robot import HOME
 from ..sim.transforms import matrix_from_quat, quat_from_matrix
 from ..sim.world import World
 from .base import Keyframe
@@ -21,6 +24,23 @@ from .skills import Objects, keyframe
 # A chord of a 12 degree arc strays from the circle by 0.5% of the radius (1 mm at 20 cm).
 MAX_ARC_STEP = np.radians(12.0)
 PRE_GRASP_DISTANCE = 0.08  # m back along the approach axis
+ROBOT_CLEARANCE = 0.03  # an opened part keeps this far from the robot at its home pose
+PLACEMENT_TRIES = 100
+
+
+def load_opened(env, rng: np.random.Generator, load: Callable[[], tuple[int, int]],
+                angle_range: tuple[float, float]) -> int:
+    """A hinged body for a reverse action (close the door...): `load()` places it (seeded from `rng`) and
+    returns (body, joint); the joint is set to a seeded angle in `angle_range`, and both are resampled
+    until the opened part is clear of the robot's home pose, which it would otherwise rest against."""
+    client = env.world.client
+    for _ in range(PLACEMENT_TRIES):
+        body, joint = load()
+        pb.resetJointState(body, joint, rng.uniform(*angle_range), physicsClientId=client)
+        if not pb.getClosestPoints(body, env.robot.id, ROBOT_CLEARANCE, physicsClientId=client):
+            return body
+        pb.removeBody(body, physicsClientId=client)
+    raise RuntimeError("could not place the opened part clear of the robot")
 
 
 @dataclass(frozen=True)
@@ -83,14 +103,35 @@ def arc_keyframes(axis: HingeAxis, position, quaternion, start: float, stop: flo
             for p, q in zip(positions, quaternions)]
 
 
+def backed_off(position, quaternion, distance: float = PRE_GRASP_DISTANCE) -> np.ndarray:
+    """The grasp position moved `distance` back along the gripper's approach axis (its z axis)."""
+    return np.asarray(position, dtype=np.float64) - distance * matrix_from_quat(quaternion)[:, 2]
+
+
+def grasp_reachable(env, position, quaternion, pre_grasp: float = PRE_GRASP_DISTANCE) -> bool:
+    """Whether the arm has joint solutions for a grasp and its pre-grasp (collisions aside)."""
+    seeds = [env.robot.joints(), np.asarray(HOME)]
+    return all(env.robot.inverse(p, quaternion, seeds) is not None
+               for p in (position, backed_off(position, quaternion, pre_grasp)))
+
+
 def grasp_part(position, quaternion, steps: tuple[str, str], objects: Objects,
                pre_grasp: float = PRE_GRASP_DISTANCE, subtask: int = 0) -> list[Keyframe]:
     """Reach a pre-grasp back along the gripper's approach axis (collision-checked), then move straight in
     and close on the part (a handle, a tab) so that the contact-validated attachment holds it."""
     reach, grasp = steps
-    approach = matrix_from_quat(quaternion)[:, 2]
     return [
-        keyframe(np.asarray(position) - pre_grasp * approach, quaternion, True, reach, objects, subtask=subtask),
+        keyframe(backed_off(position, quaternion, pre_grasp), quaternion, True, reach, objects, subtask=subtask),
         keyframe(position, quaternion, False, grasp, objects, ignore_collisions=True, subtask=subtask),
     ]
 
+
+def release_part(position, quaternion, step: str, objects: Objects, retreat: float = PRE_GRASP_DISTANCE,
+                 subtask: int = 0) -> list[Keyframe]:
+    """Open the gripper where it holds the part, then back straight off along the approach axis: the
+    reverse of `grasp_part`, so that the fingers leave the part without dragging it."""
+    return [
+        keyframe(position, quaternion, True, step, objects, ignore_collisions=True, subtask=subtask),
+        keyframe(backed_off(position, quaternion, retreat), quaternion, True, step, objects, ignore_collisions=True,
+                 subtask=subtask),
+    ]

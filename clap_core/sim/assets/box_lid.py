@@ -1,5 +1,5 @@
 """An open-topped box with a lid on a horizontal hinge along its back edge, and a tab on the lid's front
-edge to hold it by.
+edge to hold it by: a flat rectangular tongue or a round pull on a short neck.
 
 Box frame (the URDF base): x is the box's depth with the front wall towards -x (the robot when the box
 is not turned), z is up from the table, the origin is the centre of the bottom. The lid's `hinge` axis
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..transforms import quat_from_yaw
+from ..transforms import quat_from_yaw, rot_z
 from ..world import World
 from .urdf import Joint, Link, Shape, link_index, load_urdf, urdf_text
 
@@ -28,10 +28,15 @@ class BoxParams:
     lid_thickness: float = 0.014
     lid_overhang: float = 0.006  # the lid's lip beyond the walls
     tab_size: tuple[float, float, float] = (0.065, 0.024, 0.012)  # protrusion (x), width (y), thickness (z)
+    tab_shape: str = "flat"  # "round": a disc as wide as the tab, at its outer end
     open_limit: float = np.radians(110.0)
     body_rgba: Rgba = (0.30, 0.42, 0.55, 1.0)  # painted, to stand out from the wooden table
     lid_rgba: Rgba = (0.38, 0.50, 0.64, 1.0)
     tab_rgba: Rgba = (0.25, 0.25, 0.27, 1.0)
+
+    def __post_init__(self):
+        if self.tab_shape not in ("flat", "round"):
+            raise ValueError(f"tab_shape is 'flat' or 'round', not {self.tab_shape!r}")
 
     @property
     def lid_depth(self) -> float:
@@ -59,11 +64,18 @@ def _body_link(p: BoxParams) -> Link:
 def _lid_link(p: BoxParams) -> Link:
     (_, w, _), lt = p.size, p.lid_thickness
     tab_x, tab_w, tab_t = p.tab_size
-    shapes = [
-        Shape("box", (p.lid_depth, w + 2 * p.lid_overhang, lt), xyz=(-p.lid_depth / 2, 0, lt / 2), rgba=p.lid_rgba),
-        Shape("box", (tab_x, tab_w, tab_t), xyz=(-p.lid_depth - tab_x / 2, 0, lt / 2), rgba=p.tab_rgba),
-    ]
-    return Link("lid", shapes, mass=0.3)
+    lid = Shape("box", (p.lid_depth, w + 2 * p.lid_overhang, lt), xyz=(-p.lid_depth / 2, 0, lt / 2), rgba=p.lid_rgba)
+    if p.tab_shape == "flat":
+        tab = [Shape("box", (tab_x, tab_w, tab_t), xyz=(-p.lid_depth - tab_x / 2, 0, lt / 2), rgba=p.tab_rgba)]
+    else:
+        radius = tab_w / 2
+        disc_x = -(p.lid_depth + tab_x - radius)
+        tab = [
+            Shape("cylinder", (radius, tab_t), xyz=(disc_x, 0, lt / 2), rgba=p.tab_rgba),
+            Shape("box", (tab_x - radius, tab_w / 2, tab_t), xyz=((disc_x - p.lid_depth) / 2, 0, lt / 2),
+                  rgba=p.tab_rgba),  # the neck from the lid's edge to the disc's centre
+        ]
+    return Link("lid", [lid, *tab], mass=0.3)
 
 
 def lidded_box_urdf(params: BoxParams = BoxParams()) -> str:
@@ -75,18 +87,31 @@ def lidded_box_urdf(params: BoxParams = BoxParams()) -> str:
 
 @dataclass(frozen=True)
 class LiddedBox:
-    """A box loaded in a world: its body and the joint (= link) index of the lid."""
+    """A box loaded in a world: its body, the joint (= link) index of the lid, and where it stands (its
+    bottom centre and yaw: PyBullet's base pose is the inertial frame, not this)."""
 
     body: int
     lid: int
     params: BoxParams
+    position: np.ndarray
+    yaw: float
 
     def angle(self, world: World) -> float:
         return world.joint_position(self.body, self.lid)
+
+    def to_world(self, point) -> np.ndarray:
+        """A point given in the box frame, in the world."""
+        return self.position + rot_z(self.yaw) @ np.asarray(point, dtype=np.float64)
+
+    def footprint_contains(self, point) -> bool:
+        """Whether a world point lies over the box's outline on the table."""
+        x, y, _ = rot_z(self.yaw).T @ (np.asarray(point, dtype=np.float64) - self.position)
+        depth, width, _ = self.params.size
+        return abs(x) <= depth / 2 and abs(y) <= width / 2
 
 
 def load_lidded_box(world: World, params: BoxParams, position, yaw: float) -> LiddedBox:
     """A fixed box standing at `position` (its bottom centre on the table), its front turned by `yaw` from
     facing -x, the lid closed."""
     body = load_urdf(world, lidded_box_urdf(params), tuple(position), tuple(quat_from_yaw(yaw)), fixed=True)
-    return LiddedBox(body, link_index(world, body, "lid"), params)
+    return LiddedBox(body, link_index(world, body, "lid"), params, np.asarray(position, dtype=np.float64), yaw)

@@ -23,6 +23,7 @@ Rgba = tuple[float, float, float, float]
 
 LATCH_THICKNESS = 0.008  # x extent of the cam behind the leaf
 LATCH_CLEARANCE = 0.001  # gap between the cam and the back of the leaf / post
+LEVER_DAMPING = 0.005  # N m s/rad
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,8 @@ class DoorParams:
     lever_radius: float = 0.009  # a round bar, so that it can be pinched from any side
     lever_standoff: float = 0.07  # bar centre in front of the leaf: room for the top of the hand
     lever_grip: float = 0.065  # grasp point along the bar from the spindle
+    lever_tip: str = "plain"  # "return": the bar's end bends back towards the leaf
+    rose: str = "plate"  # the escutcheon behind the lever: a tall "plate" or a "round" rose
     lever_travel: float = np.radians(45.0)
     latch_arm: float = 0.04  # cam height above the spindle
     latch_overlap: float = 0.025  # how far the cam's foot reaches behind the post
@@ -55,8 +58,11 @@ class DoorParams:
     handle_rgba: Rgba = (0.78, 0.78, 0.80, 1.0)
 
     def __post_init__(self):
-        if self.hinge_side not in ("left", "right"):
-            raise ValueError(f"hinge_side is 'left' or 'right', not {self.hinge_side!r}")
+        for name, value, choices in (("hinge_side", self.hinge_side, ("left", "right")),
+                                     ("lever_tip", self.lever_tip, ("plain", "return")),
+                                     ("rose", self.rose, ("plate", "round"))):
+            if value not in choices:
+                raise ValueError(f"{name} is one of {choices}, not {value!r}")
 
     @property
     def side(self) -> float:
@@ -120,11 +126,12 @@ def _frame_link(p: DoorParams) -> Link:
 def _leaf_link(p: DoorParams) -> Link:
     t, w, h = p.leaf_thickness, p.leaf_width, p.leaf_height
     spindle_y, spindle_z = w - p.handle_inset, p.handle_height - p.leaf_bottom
-    shapes = [
-        _box(p, (t, w, h), (t / 2, w / 2, h / 2), p.leaf_rgba),
-        _box(p, (0.006, 0.035, 0.09), (-0.003, spindle_y, spindle_z - 0.01), p.handle_rgba),  # escutcheon
-    ]
-    return Link("leaf", shapes, mass=1.0)
+    if p.rose == "plate":
+        rose = _box(p, (0.006, 0.035, 0.09), (-0.003, spindle_y, spindle_z - 0.01), p.handle_rgba)
+    else:
+        rose = Shape("cylinder", (0.025, 0.006), xyz=_mirror(p, (-0.003, spindle_y, spindle_z)),
+                     rpy=(0.0, np.pi / 2, 0.0), rgba=p.handle_rgba)
+    return Link("leaf", [_box(p, (t, w, h), (t / 2, w / 2, h / 2), p.leaf_rgba), rose], mass=1.0)
 
 
 def _lever_link(p: DoorParams) -> Link:
@@ -143,6 +150,10 @@ def _lever_link(p: DoorParams) -> Link:
         _box(p, (LATCH_THICKNESS, foot_length, 0.012), (cam_x, foot_length / 2 - 0.006, p.latch_arm - 0.006),
              p.handle_rgba),
     ]
+    if p.lever_tip == "return":  # a leg from the bar's end back to 12 mm short of the leaf: nothing to snag
+        leg = p.lever_standoff - 0.012
+        shapes.append(Shape("cylinder", (r, leg), xyz=_mirror(p, (-p.lever_standoff + leg / 2, -p.lever_length, 0.0)),
+                            rpy=(0.0, np.pi / 2, 0.0), rgba=p.handle_rgba))
     return Link("lever", shapes, mass=0.05)
 
 
@@ -177,4 +188,7 @@ def load_door(world: World, params: DoorParams, position, yaw: float) -> Door:
     door = Door(body, link_index(world, body, "leaf"), link_index(world, body, "lever"), params)
     pb.setJointMotorControl2(body, door.lever, pb.POSITION_CONTROL, targetPosition=0.0,
                              force=params.lever_spring_torque, positionGain=0.2, physicsClientId=world.client)
+    # PyBullet applies joint damping explicitly: load_urdf's default on a lever this light (1e-4 kg m^2)
+    # is unstable at 240 Hz and jams it wherever it is let go, instead of springing back.
+    pb.changeDynamics(body, door.lever, jointDamping=LEVER_DAMPING, physicsClientId=world.client)
     return door
