@@ -97,7 +97,7 @@ class CloseJar(Task):
                                                                margin=0.04)
         for name, colour, spot in (("jar", self.param, jar_spot), ("distractor_jar", distractor, distractor_spot)):
             body = load_urdf(world, jar_urdf(rgba(colour), JAR), tuple(spot + [0, 0, JAR.height / 2]))
-            world.add(name, body)
+            world.add(name, body, f"{colour} jar")
         lid = load_urdf(world, lid_urdf(LID_RGBA, JAR, LID), tuple(lid_spot + [0, 0, LID.height / 2]),
                         tuple(quat_from_yaw(rng.uniform(-np.pi, np.pi))))
         world.add("lid", lid)

@@ -44,10 +44,11 @@ class LightBulbIn(Task):
         bulb_spot, distractor_spot, lamp_spot = sample_positions(rng, radii, margin=0.05)
         for suffix, colour, spot in (("", self.param, bulb_spot), ("_distractor", distractor, distractor_spot)):
             stand = world.add(f"stand{suffix}", load_urdf(world, socket_urdf(STAND, STAND_RGBA),
-                                                          tuple(spot + [0, 0, STAND.height / 2]), fixed=True))
+                                                          tuple(spot + [0, 0, STAND.height / 2]), fixed=True),
+                              f"stand of the {colour} bulb")
             floor = point_of(world, stand, STAND.floor())
             world.add(f"bulb{suffix}", load_urdf(world, bulb_urdf(rgba(colour), BULB),
-                                                 tuple(floor + [0, 0, BULB.height / 2])))
+                                                 tuple(floor + [0, 0, BULB.height / 2])), f"{colour} bulb")
         world.add("lamp", load_urdf(world, socket_urdf(LAMP_HOLDER, LAMP_RGBA),
                                     tuple(lamp_spot + [0, 0, LAMP_HOLDER.height / 2]), fixed=True))
 

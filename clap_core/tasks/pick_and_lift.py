@@ -43,10 +43,11 @@ class PickAndLift(Task):
         for name, colour, pos in zip(("block", "distractor0", "distractor1"), (self.param, *distractors), spots):
             quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
             body = load_urdf(world, block_urdf((BLOCK,) * 3, rgba(colour)), tuple(pos + [0, 0, BLOCK / 2]), tuple(quat))
-            world.add(name, body)
+            world.add(name, body, f"{colour} block")
         xy = sample_positions(rng, [0.05])[0][:2]
         self.target = np.array([*xy, TABLE_HEIGHT + rng.uniform(0.20, 0.30)])
-        world.add("target", load_urdf(world, marker_urdf(0.03, (0.9, 0.9, 0.9, 0.5)), tuple(self.target), fixed=True))
+        world.add("target", load_urdf(world, marker_urdf(0.03, (0.9, 0.9, 0.9, 0.5)), tuple(self.target), fixed=True),
+                  "target sphere")
 
     def success(self, env):
         pos, _ = env.world.pose("block")

@@ -44,7 +44,8 @@ class PickUpCup(Task):
         self.cups = ["cup"] + [f"distractor{i}" for i in range(n_distractors)]
         for name, colour, pos in zip(self.cups, (self.param, *distractors), spots):
             quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
-            env.world.add(name, load_urdf(env.world, cup_urdf(rgba(colour), CUP), tuple(pos), tuple(quat)))
+            env.world.add(name, load_urdf(env.world, cup_urdf(rgba(colour), CUP), tuple(pos), tuple(quat)),
+                          f"{colour} cup")
 
     def success(self, env):
         heights = {name: env.world.aabb(name)[0][2] - TABLE_HEIGHT for name in self.cups}

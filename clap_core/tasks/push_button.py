@@ -21,7 +21,7 @@ def add_button(env, name: str, colour: str, position, rng: np.random.Generator) 
     """A button turned at random, facing the robot within 45 degrees; returns the index of its cap link."""
     quat = quat_from_yaw(rng.uniform(-np.pi / 4, np.pi / 4))
     body = load_urdf(env.world, button_urdf(rgba(colour)), tuple(position), tuple(quat), fixed=True)
-    env.world.add(name, body)
+    env.world.add(name, body, f"{colour} button")
     return link_index(env.world, body, "cap")
 
 

@@ -132,7 +132,7 @@ class ReachAndDrag(Task):
             body = load_urdf(world, flat_target_urdf((TARGET, TARGET), rgba(colour)), (spot[0], spot[1], TARGET_Z),
                              tuple(quat_from_yaw(rng.uniform(-np.pi, np.pi))), fixed=True)
             pb.setCollisionFilterGroupMask(body, -1, 0, 0, physicsClientId=world.client)
-            world.add(name, body)
+            world.add(name, body, f"{colour} target")
 
     def _sample_layout(self, rng, max_tries: int = 200):
         """Stick pose and positions of the cube and the targets (named target first), such that the drag

@@ -41,14 +41,15 @@ def add_target(world, position, rng: np.random.Generator) -> None:
     """The flat target square, turned at random, at a table `position`."""
     quat = quat_from_yaw(rng.uniform(-np.pi / 4, np.pi / 4))
     world.add("target", load_urdf(world, flat_target_urdf((TARGET, TARGET), rgba(TARGET_COLOUR)),
-                                  tuple(position + [0, 0, TARGET_THICKNESS / 2]), tuple(quat), fixed=True))
+                                  tuple(position + [0, 0, TARGET_THICKNESS / 2]), tuple(quat), fixed=True),
+              f"{TARGET_COLOUR} target")
 
 
 def add_blocks(world, names, colours, positions, rng: np.random.Generator) -> None:
     for name, colour, pos in zip(names, colours, positions):
         quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
         world.add(name, load_urdf(world, block_urdf((BLOCK,) * 3, rgba(colour)), tuple(pos + [0, 0, BLOCK / 2]),
-                                  tuple(quat)))
+                                  tuple(quat)), f"{colour} block")
 
 
 def stack_levels(env, blocks: list[str]) -> np.ndarray:

@@ -54,7 +54,7 @@ class StackCups(Task):
         spots = sample_positions(rng, [CUP.rim_radius + FINGER_REACH] * 3, margin=0.01)
         for (name, colour), pos in zip(self.colours.items(), spots):
             quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
-            world.add(name, load_urdf(world, cup_urdf(rgba(colour), CUP), tuple(pos), tuple(quat)))
+            world.add(name, load_urdf(world, cup_urdf(rgba(colour), CUP), tuple(pos), tuple(quat)), f"{colour} cup")
 
     def success(self, env):
         """The named cup stands upright on the table and the other two sit upright inside it, let go."""
