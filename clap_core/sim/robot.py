@@ -108,15 +108,20 @@ class Panda:
         c = self.world.client
         saved = self.joints()
         solutions = []
-        ranges = list(self.upper - self.lower) + [0.04, 0.04]
+        # A contact can press the fingers a little past their limits; PyBullet's null-space IK fails unless
+        # the limits it is given contain the fingers' current positions.
+        fingers = [pb.getJointState(self.id, j, physicsClientId=c)[0] for j in FINGER_JOINTS]
+        finger_lower = [min(0.0, f) for f in fingers]
+        finger_upper = [max(FINGER_OPEN, f) for f in fingers]
+        ranges = list(self.upper - self.lower) + [u - l for l, u in zip(finger_lower, finger_upper)]
         for seed in seeds:
             self._teleport(seed)
             q = np.array(seed, dtype=np.float64)
             for _ in range(4):  # re-seed PyBullet's damped least squares from its own answer
                 sol = pb.calculateInverseKinematics(
                     self.id, GRASP_LINK, list(position), list(quaternion),
-                    lowerLimits=list(self.lower) + [0, 0], upperLimits=list(self.upper) + [0.04, 0.04],
-                    jointRanges=ranges, restPoses=list(q) + [0.04, 0.04],
+                    lowerLimits=list(self.lower) + finger_lower, upperLimits=list(self.upper) + finger_upper,
+                    jointRanges=ranges, restPoses=list(q) + [FINGER_OPEN, FINGER_OPEN],
                     maxNumIterations=200, residualThreshold=1e-5, physicsClientId=c,
                 )
                 q = np.clip(np.array(sol[:7]), self.lower, self.upper)

@@ -6,8 +6,9 @@ turned), y runs across the front, z is up from the table, the origin is the midd
 the table. Every moving part opens by positive angles of its revolute joint from 0 (closed); the lower
 joint limit 0 is what stops a door from swinging past closed.
 
-Each generator returns an `Appliance`: the URDF text and a `HingedPanel` that describes the moving part
-in its own link frame, which is all an expert needs to push it shut, pull it open or find its handle.
+Each generator returns an `Appliance`: the URDF text, a `HingedPanel` that describes the moving part
+in its own link frame, which is all an expert needs to push it shut or lift it by its edge, and the
+`Grip` on its handle, where a gripper takes hold of it to pull it open.
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ Rgba = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 
 DOOR_GAP = 0.003  # between a door and the body around it
+# The Panda's palm is 3.5 cm above its grasp point: grasped this far below an upright handle's upper end,
+# a hand coming from above passes over the end.
+GRIP_FROM_UPPER_END = 0.035
+LEVEL_CYLINDER = (np.pi / 2, 0.0, 0.0)  # rpy that turns a cylinder's axis from z onto y
 
 
 @dataclass(frozen=True)
@@ -49,11 +54,23 @@ class HingedPanel:
 
 
 @dataclass(frozen=True)
+class Grip:
+    """Where a gripper takes hold of a hinged part, in the frame of link `link`: the grasp point, the
+    direction the fingers point (`approach`) and the direction they close along (`closing`)."""
+
+    link: str
+    point: Vec3
+    approach: Vec3
+    closing: Vec3
+
+
+@dataclass(frozen=True)
 class Appliance:
     name: str
     urdf: str
     panel: HingedPanel
     size: Vec3  # outer extents of the closed appliance (x, y, z)
+    grip: Grip | None  # None: no handle; the part is pushed, or lifted by its edge
 
 
 # --------------------------------------------------------------------------- cabinets with a door
@@ -61,16 +78,25 @@ class Appliance:
 
 @dataclass(frozen=True)
 class Handle:
-    """A grip on the outer face of a door, upright (along the hinge line). "bar": a rod on two posts that
-    fingers can close around; "block": a solid pull fixed flat on the face."""
+    """A grip on the outer face of a door or lid, upright (along the link's z) or `level` (along its y).
+    "bar": a rod on two posts that fingers can close around; "block": a solid pull fixed flat on the face.
+    Its link's origin is the grip's centre; the face it is fixed to lies on its +x side."""
 
     shape: str = "bar"
+    level: bool = False
     length: float = 0.16
     thickness: float = 0.016  # rod diameter, or block width across the door
     standoff: float = 0.03  # from the door face to the rod
     from_free_edge: float = 0.035  # rod centre from the door's free edge
     height: float = 0.5  # rod centre as a fraction of the door height
     rgba: Rgba = (0.35, 0.35, 0.38, 1.0)
+
+    def grip(self) -> Grip:
+        """Fingers pointing at the face and closing across the grip; on an upright grip near its upper end,
+        so that a hand coming from above stays clear of the upper post."""
+        if self.level:
+            return Grip("handle", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+        return Grip("handle", (0.0, 0.0, self.length / 2 - GRIP_FROM_UPPER_END), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -112,20 +138,44 @@ MICROWAVE = HingedBoxParams(
     panel_rgba=(0.1, 0.1, 0.12, 1.0), open_limit=np.radians(105.0), door_mass=0.4,
 )
 
+# New instances (L3): other sizes, hinge side, handle shape and place, colours.
+FRIDGE2 = HingedBoxParams(
+    name="fridge", size=(0.30, 0.34, 0.40), hinge_side="right", door_thickness=0.03, shelves=3,
+    handle=Handle("bar", level=True, length=0.14, thickness=0.018, standoff=0.035, from_free_edge=0.11, height=0.85,
+                  rgba=(0.82, 0.82, 0.85, 1.0)),
+    body_rgba=(0.62, 0.13, 0.11, 1.0), door_rgba=(0.70, 0.15, 0.12, 1.0), inside_rgba=(0.93, 0.92, 0.86, 1.0),
+)
 
-def _handle_link(handle: Handle) -> Link:
-    """The grip in its own link, origin at the grip's centre, posts reaching back (+x) to the door face."""
+MICROWAVE2 = HingedBoxParams(
+    name="microwave", size=(0.30, 0.44, 0.24), wall=0.015, hinge_side="left", door_fraction=0.8,
+    door_thickness=0.022, window=0.5, buttons=6,
+    handle=Handle("block", length=0.17, thickness=0.02, standoff=0.02, from_free_edge=0.028, height=0.5,
+                  rgba=(0.22, 0.22, 0.24, 1.0)),
+    body_rgba=(0.94, 0.94, 0.92, 1.0), door_rgba=(0.90, 0.90, 0.89, 1.0), inside_rgba=(0.82, 0.80, 0.74, 1.0),
+    panel_rgba=(0.32, 0.34, 0.36, 1.0), open_limit=np.radians(105.0), door_mass=0.5,
+)
+
+
+def handle_link(handle: Handle) -> Link:
+    """The grip in its own link, origin at the grip's centre, posts reaching back (+x) to the face."""
+    along = np.array([0.0, 1.0, 0.0]) if handle.level else np.array([0.0, 0.0, 1.0])
+    rod_rpy = LEVEL_CYLINDER if handle.level else (0.0, 0.0, 0.0)
+
+    def extents(depth: float, across: float, length: float) -> Vec3:
+        return (depth, length, across) if handle.level else (depth, across, length)
+
     if handle.shape == "bar":
         post = handle.thickness * 0.7
-        post_z = handle.length / 2 - post
-        posts = [Shape("box", (handle.standoff, post, post), xyz=((handle.thickness + handle.standoff) / 2, 0, z),
-                       rgba=handle.rgba) for z in (-post_z, post_z)]
-        grip = Shape("cylinder", (handle.thickness / 2, handle.length), rgba=handle.rgba)
+        post_offset = handle.length / 2 - post
+        posts = [Shape("box", extents(handle.standoff, post, post),
+                       xyz=tuple(np.array([(handle.thickness + handle.standoff) / 2, 0, 0]) + k * post_offset * along),
+                       rgba=handle.rgba) for k in (-1, 1)]
+        grip = Shape("cylinder", (handle.thickness / 2, handle.length), rpy=rod_rpy, rgba=handle.rgba)
         return Link("handle", [grip, *posts], 0.05)
     if handle.shape == "block":
         depth = handle.standoff + handle.thickness
-        grip = Shape("box", (depth, handle.thickness, handle.length), xyz=(depth / 2 - handle.thickness / 2, 0, 0),
-                     rgba=handle.rgba)
+        grip = Shape("box", extents(depth, handle.thickness, handle.length),
+                     xyz=(depth / 2 - handle.thickness / 2, 0, 0), rgba=handle.rgba)
         return Link("handle", [grip], 0.05)
     raise ValueError(f"unknown handle shape {handle.shape!r}; choose bar or block")
 
@@ -181,11 +231,11 @@ def hinged_box(p: HingedBoxParams) -> Appliance:
               lower=0.0, upper=p.open_limit),
         Joint("handle_mount", "fixed", "door", "handle", xyz=handle_xyz),
     ]
-    links = [Link("base", body, p.body_mass), Link("door", door, p.door_mass), _handle_link(h)]
+    links = [Link("base", body, p.body_mass), Link("door", door, p.door_mass), handle_link(h)]
     panel = HingedPanel("door", axis=(0, 0, -s), span=(0, -s, 0), outward=(-1, 0, 0), hinge_line=(0, 0, 1),
                         centre=(0, 0, door_height / 2), length=door_width, width=door_height, thickness=t,
                         open_limit=p.open_limit)
-    return Appliance(p.name, urdf_text(p.name, links, joints), panel, (depth + t, width, height))
+    return Appliance(p.name, urdf_text(p.name, links, joints), panel, (depth + t, width, height), h.grip())
 
 
 # --------------------------------------------------------------------------- laptops
@@ -193,44 +243,63 @@ def hinged_box(p: HingedBoxParams) -> Appliance:
 
 @dataclass(frozen=True)
 class LaptopParams:
-    """A base slab with a keyboard and a lid hinged along its back edge; sizes in metres."""
+    """A base slab with a keyboard and a lid hinged along its back edge, optionally raised on a stand;
+    sizes in metres. The lid's `lip` overhangs the base's front edge, as laptop lids do where a finger
+    lifts them."""
 
     name: str = "laptop"
-    size: tuple[float, float] = (0.22, 0.32)  # depth (x), width (y)
+    size: tuple[float, float] = (0.22, 0.32)  # base depth (x), width (y)
     base_thickness: float = 0.02
     lid_thickness: float = 0.01
+    lip: float = 0.0
+    stand_height: float = 0.0
+    stand_inset: float = 0.015  # the base overhangs the stand by this much all round
     body_rgba: Rgba = (0.72, 0.73, 0.76, 1.0)
     keyboard_rgba: Rgba = (0.12, 0.12, 0.13, 1.0)
     screen_rgba: Rgba = (0.05, 0.08, 0.16, 1.0)
+    stand_rgba: Rgba = (0.25, 0.25, 0.27, 1.0)
     open_limit: float = np.radians(125.0)
     base_mass: float = 1.2
     lid_mass: float = 0.3
 
 
-LAPTOP = LaptopParams()
+# Closed fingertips lift the lid by its lip from below, pointing down towards the hinge; the stand (RLBench's
+# laptop has a holder too) leaves them room under the lip above the table.
+LAPTOP = LaptopParams(lip=0.024, stand_height=0.045)
+
+LAPTOP2 = LaptopParams(
+    size=(0.25, 0.36), base_thickness=0.016, lid_thickness=0.008,
+    body_rgba=(0.16, 0.16, 0.18, 1.0), keyboard_rgba=(0.55, 0.55, 0.58, 1.0), screen_rgba=(0.02, 0.02, 0.03, 1.0),
+    open_limit=np.radians(135.0),
+)
 
 
 def laptop(p: LaptopParams) -> Appliance:
     """Base (base link) with the keyboard towards the front (-x), lid (link `lid`, joint `hinge`) hinged on
     the back edge of the base's top face; closed, the lid lies on the base with its screen face down."""
     depth, width = p.size
-    tb, tl = p.base_thickness, p.lid_thickness
+    tb, tl, z0 = p.base_thickness, p.lid_thickness, p.stand_height
     base = [
-        Shape("box", (depth, width, tb), xyz=(0, 0, tb / 2), rgba=p.body_rgba),
-        Shape("box", (depth * 0.42, width * 0.86, 0.002), xyz=(depth * 0.08, 0, tb), rgba=p.keyboard_rgba,
+        Shape("box", (depth, width, tb), xyz=(0, 0, z0 + tb / 2), rgba=p.body_rgba),
+        Shape("box", (depth * 0.42, width * 0.86, 0.002), xyz=(depth * 0.08, 0, z0 + tb), rgba=p.keyboard_rgba,
               collide=False),  # keys
-        Shape("box", (depth * 0.22, width * 0.3, 0.002), xyz=(-depth * 0.28, 0, tb), rgba=p.keyboard_rgba,
+        Shape("box", (depth * 0.22, width * 0.3, 0.002), xyz=(-depth * 0.28, 0, z0 + tb), rgba=p.keyboard_rgba,
               collide=False),  # touchpad
     ]
-    lid_length = depth - DOOR_GAP
+    if z0 > 0:
+        base.append(Shape("box", (depth - 2 * p.stand_inset, width - 2 * p.stand_inset, z0), xyz=(0, 0, z0 / 2),
+                          rgba=p.stand_rgba))
+    # without a lip the lid stops just short of the base's front edge
+    lid_length = depth + p.lip if p.lip > 0 else depth - DOOR_GAP
     lid = [
         Shape("box", (lid_length, width, tl), xyz=(-lid_length / 2, 0, tl / 2), rgba=p.body_rgba),
-        Shape("box", (lid_length * 0.88, width * 0.9, 0.002), xyz=(-lid_length / 2, 0, 0), rgba=p.screen_rgba,
+        Shape("box", (depth * 0.88, width * 0.9, 0.002), xyz=(-depth / 2, 0, 0), rgba=p.screen_rgba,
               collide=False),
     ]
-    joints = [Joint("hinge", "revolute", "base", "lid", xyz=(depth / 2, 0, tb), axis=(0, 1, 0), lower=0.0,
+    joints = [Joint("hinge", "revolute", "base", "lid", xyz=(depth / 2, 0, z0 + tb), axis=(0, 1, 0), lower=0.0,
                     upper=p.open_limit)]
     links = [Link("base", base, p.base_mass), Link("lid", lid, p.lid_mass)]
     panel = HingedPanel("lid", axis=(0, 1, 0), span=(-1, 0, 0), outward=(0, 0, 1), hinge_line=(0, 1, 0),
                         centre=(0, 0, 0), length=lid_length, width=width, thickness=tl, open_limit=p.open_limit)
-    return Appliance(p.name, urdf_text(p.name, links, joints), panel, (depth, width, tb + tl))
+    return Appliance(p.name, urdf_text(p.name, links, joints), panel, (depth + p.lip, width, z0 + tb + tl),
+                     grip=None)
