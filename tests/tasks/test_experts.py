@@ -1,42 +1,55 @@
-"""Every training variation: the scripted expert solves it, and the success check is not fooled by
-the untouched scene."""
+"""Every variation of every level: the scripted expert solves it within the protocol's 25 actions, the
+success check is not fooled by the untouched scene, and the keyframes follow the language plan."""
 
 import pytest
 
 from clap_core.tasks.env import TaskEnv
-from clap_core.tasks.levels import TRAIN
+from clap_core.tasks.levels import L2, L3, L4, TRAIN
+from clap_core.tasks.registry import make_task
 
-SEEDS = range(1000, 1006)  # test seeds, apart from the protocol's evaluation seeds
+MAX_KEYFRAMES = 25  # GemBench's step limit
+# Test seeds, apart from the protocol's evaluation seeds; training variations get more of them.
+SEEDS = {**{v: range(1000, 1006) for v in TRAIN}, **{v: range(1000, 1003) for v in L2 + L3 + L4}}
 
 
-def run_expert(env):
+def run_expert(env) -> list:
+    keyframes = []
     for kf in env.task.expert(env):
         result = env.step(kf.action)
         assert result.ok, f"{env.task.id} seed {env.seed}: {kf.step!r} failed: {result.reason}"
-    return env.success()
+        keyframes.append(kf)
+    return keyframes
 
 
-@pytest.mark.parametrize("variation", TRAIN)
-def test_expert_solves_training_variation(variation, small_env_config):
+@pytest.mark.parametrize("variation", list(SEEDS))
+def test_expert_solves_variation(variation, small_env_config):
     env = TaskEnv(variation, small_env_config)
-    results = []
-    for seed in SEEDS:
+    solved = []
+    for seed in SEEDS[variation]:
         env.reset(seed)
         assert not env.success(), f"{variation} seed {seed}: success before any action"
-        results.append(run_expert(env))
+        keyframes = run_expert(env)
+        assert len(keyframes) <= MAX_KEYFRAMES, f"{variation} seed {seed}: {len(keyframes)} keyframes"
+        solved.append(env.success())
     env.close()
-    assert sum(results) / len(results) >= 0.95, f"{variation}: expert succeeded on {sum(results)}/{len(results)} seeds"
+    assert sum(solved) / len(solved) >= 0.95, f"{variation}: the expert succeeded on {sum(solved)}/{len(solved)} seeds"
 
 
-@pytest.mark.parametrize("variation", TRAIN)
+@pytest.mark.parametrize("variation", list(SEEDS))
 def test_expert_steps_follow_language_plan(variation, small_env_config):
-    """The keyframes' step instructions are the language plan's steps, in order."""
+    """The keyframes' step instructions are the plan's steps in order, each tagged with its sub-task."""
     env = TaskEnv(variation, small_env_config)
     env.reset(0)
-    seen = []
-    for kf in env.task.expert(env):
-        if not seen or seen[-1] != kf.step:
-            seen.append(kf.step)
-        assert env.step(kf.action).ok
-    assert tuple(seen) == env.task.plan().steps
+    keyframes = run_expert(env)
+    tagged = [(kf.subtask, kf.step) for kf in keyframes]
+    seen = [t for i, t in enumerate(tagged) if i == 0 or tagged[i - 1] != t]
+    plan = env.task.plan()
+    assert seen == [(i, step) for i, sub in enumerate(plan.subtasks) for step in sub]
+    assert all(kf.objects for kf in keyframes), "every keyframe names its task-related objects"
     env.close()
+
+
+@pytest.mark.parametrize("variation", list(SEEDS))
+def test_instructions_are_paraphrased(variation):
+    instructions = make_task(variation).instructions()
+    assert len(instructions) >= 3 and len(set(instructions)) == len(instructions)

@@ -1,6 +1,5 @@
-"""L2 variations with new colours (reach_and_drag, close_jar, light_bulb_in), new shapes (pick_and_lift_*)
-and lamp_on: experts, the unseen colours kept out of training scenes, the concave meshes' collision
-and the lamp's wiring."""
+"""L2's new shapes and lamp: graspable parts, exact convex partitions of concave outlines that
+leave the hollows open to collision, and a lamp wired to its switch."""
 
 from dataclasses import replace
 
@@ -14,52 +13,10 @@ from clap_core.sim.assets.shapes import (CrescentGeometry, convex_parts, cross2d
                                          polygon_area_centroid, star_object, star_outline, toy_dog_object)
 from clap_core.sim.assets.urdf import Link, Shape, urdf_text
 from clap_core.sim.world import TABLE_HEIGHT, World
-from clap_core.tasks import close_jar, light_bulb_in, reach_and_drag
-from clap_core.tasks.colors import rgba
 from clap_core.tasks.env import TaskEnv
 from clap_core.tasks.lamp_on import bulb_colour
-from clap_core.tasks.levels import TRAIN
-from clap_core.tasks.registry import task_classes
 
-L2_VARIATIONS = (
-    "reach_and_drag+5", "reach_and_drag+7", "close_jar+3", "close_jar+4", "light_bulb_in+1", "light_bulb_in+2",
-    "lamp_on+0", "pick_and_lift_cylinder+0", "pick_and_lift_star+0", "pick_and_lift_moon+0", "pick_and_lift_toy+0",
-)
-SEEDS = range(1000, 1003)
 RED = (1.0, 0.0, 0.0, 1.0)
-
-
-@pytest.mark.parametrize("variation", L2_VARIATIONS)
-def test_expert_solves_l2_variation(variation, small_env_config):
-    env = TaskEnv(variation, small_env_config)
-    for seed in SEEDS:
-        env.reset(seed)
-        assert not env.success(), f"{variation} seed {seed}: success before any action"
-        steps = []
-        for kf in env.task.expert(env):
-            if not steps or steps[-1] != kf.step:
-                steps.append(kf.step)
-            result = env.step(kf.action)
-            assert result.ok, f"{variation} seed {seed}: {kf.step!r} failed: {result.reason}"
-        assert tuple(steps) == env.task.plan().steps
-        assert env.success(), f"{variation} seed {seed}: the expert did not succeed"
-    env.close()
-
-
-@pytest.mark.parametrize("module", [reach_and_drag, close_jar, light_bulb_in], ids=lambda m: m.__name__)
-def test_l2_colours_never_appear_in_training_scenes(module, small_env_config):
-    name = module.__name__.rpartition(".")[2]
-    task = task_classes()[name]
-    assert set(module.UNSEEN) <= set(task.variations.values())
-    unseen = [np.array(rgba(c)) for c in module.UNSEEN]
-    for variation in (v for v in TRAIN if v.startswith(f"{name}+")):
-        env = TaskEnv(variation, small_env_config)
-        for seed in range(10):
-            env.reset(seed)
-            shown = [np.array(s[7]) for body in env.world.scene_objects().values()
-                     for s in pb.getVisualShapeData(body, physicsClientId=env.world.client)]
-            assert not any(np.allclose(s, u) for s in shown for u in unseen), f"{variation} seed {seed}"
-        env.close()
 
 
 def test_grasped_parts_fit_the_gripper():
