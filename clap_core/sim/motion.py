@@ -9,7 +9,6 @@ physics, then actuate the gripper. Failure is a returned status with a reason, n
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import pybullet as pb
