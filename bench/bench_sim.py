@@ -13,7 +13,6 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-import pybullet as pb
 from rich.console import Console
 from rich.table import Table
 
@@ -67,7 +66,7 @@ def main():
 
     env = TaskEnv(tasks[0], env_config)
     env.reset(0)
-    step_s = per_call(lambda: pb.stepSimulation(physicsClientId=env.world.client), 500)
+    step_s = per_call(env.world.step, 500)
     table.add_row("physics step", f"{step_s * 1e3:.3f} ms")
     for name in CAMERA_NAMES:
         table.add_row(f"render {name}", f"{per_call(lambda: env.cameras.render(name), 5) * 1e3:.1f} ms")

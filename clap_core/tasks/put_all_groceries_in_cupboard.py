@@ -19,6 +19,8 @@ from .scene import sample_positions
 
 HAND_HALF_SPAN = 0.105  # the Panda hand's half width along its fingers
 WALL_CLEARANCE = 0.015
+# the outermost places across the cupboard, from its middle: the hand stays clear of the side walls
+PLACES_REACH = LARGE_CUPBOARD.inner_width / 2 - HAND_HALF_SPAN - WALL_CLEARANCE
 
 
 @register
@@ -42,8 +44,9 @@ class PutAllGroceriesInCupboard(Task):
         self.cupboard = ShelfUnit(world, LARGE_CUPBOARD, (rng.uniform(0.55, 0.59), rng.uniform(-0.05, 0.05)),
                                   rng.uniform(-np.pi / 18, np.pi / 18), "cupboard")
         items = [GROCERIES[g] for g in self.param]
-        spots = sample_positions(rng, [g.footprint_radius for g in items], region=ITEM_REGION,
-                                 taken=[self.cupboard.approach_disc(0.12)])
+        # keep the table clear in front of every place the items go to, where the carrying hand passes
+        clear = [self.cupboard.approach_disc(0.09, across) for across in np.linspace(-PLACES_REACH, PLACES_REACH, 3)]
+        spots = sample_positions(rng, [g.footprint_radius for g in items], region=ITEM_REGION, taken=clear)
         for item, spot in zip(items, spots):
             quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
             body = load_urdf(world, item.urdf(), tuple(spot + [0, 0, item.half_extents[2]]), tuple(quat))
@@ -53,9 +56,8 @@ class PutAllGroceriesInCupboard(Task):
         """Where across the cupboard each item goes: offsets from its middle along its lateral axis, evenly
         spread as far apart as the hand (wider than any item) leaves room for, in the order the items stand
         across the table, so that no carry crosses the cupboard and twists the wrist."""
-        reach = LARGE_CUPBOARD.inner_width / 2 - HAND_HALF_SPAN - WALL_CLEARANCE
         lateral = np.array([self.cupboard.lateral @ env.world.pose(g)[0] for g in self.param])
-        places = np.linspace(-reach, reach, len(self.param))
+        places = np.linspace(-PLACES_REACH, PLACES_REACH, len(self.param))
         return {self.param[i]: float(p) for i, p in zip(np.argsort(lateral), places)}
 
     def success(self, env):

@@ -126,10 +126,10 @@ class ShelfUnit:
         lo, hi = self.spec.compartment_bounds(index)
         return self.to_world((lo + hi) / 2)
 
-    def approach_disc(self, radius: float) -> tuple[float, float, float]:
-        """(x, y, radius) of a disc on the table just in front of the opening, which a hand carrying an object
-        in passes over: scenes keep other objects out of it."""
-        front = self.to_world([-self.spec.outer_depth / 2, 0.0, 0.0])
+    def approach_disc(self, radius: float, across: float = 0.0) -> tuple[float, float, float]:
+        """(x, y, radius) of a disc on the table just in front of the opening, `across` from its middle, which
+        a hand carrying an object in passes over: scenes keep other objects out of it."""
+        front = self.to_world([-self.spec.outer_depth / 2, across, 0.0])
         x, y = front[:2] - radius * self.inward[:2]
         return float(x), float(y), radius
 
