@@ -109,7 +109,7 @@ def _link_xml(link: Link) -> str:
         if s.collide:
             parts.append(f"<collision>{_origin(s.xyz, s.rpy)}<geometry>{s.geometry_xml()}</geometry></collision>")
     parts.append("</link>")
-    return "".join(parts)
+    return "\n".join(parts)
 
 
 def _joint_xml(j: Joint) -> str:
@@ -124,8 +124,9 @@ def _joint_xml(j: Joint) -> str:
 
 
 def urdf_text(name: str, links: list[Link], joints: list[Joint] = ()) -> str:
-    """A complete URDF document; the first link is the base."""
-    body = "".join(_link_xml(link) for link in links) + "".join(_joint_xml(j) for j in joints)
+    """A complete URDF document; the first link is the base. One element a line: PyBullet's reader rejected some
+    documents written as one long line (a tag name or an attribute cut in two) that load line by line."""
+    body = "\n".join([*(_link_xml(link) for link in links), *(_joint_xml(j) for j in joints)])
     return f'<?xml version="1.0"?><robot name="{name}">{body}</robot>'
 
 
