@@ -111,11 +111,11 @@ def rollout(
     task: str = typer.Option(..., help="variation id, task name or free text, e.g. 'open drawer'"),
     policy: str = typer.Option("expert", help="expert"),
     seed: int = typer.Option(0, help="scene seed"),
-    max_steps: int = typer.Option(25, help="at most this many keyframe actions"),
+    max_steps: int = typer.Option(25, min=1, help="at most this many keyframe actions"),
     render: Optional[Path] = typer.Option(None, help="write an mp4 of the episode here"),
     camera: str = typer.Option("front", help="camera for the video"),
-    fps: int = typer.Option(20, help="video frames per simulated second"),
-    video_size: int = typer.Option(256, help="video resolution in pixels"),
+    fps: int = typer.Option(20, min=1, max=240, help="video frames per simulated second"),
+    video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
 ):
     """Run one episode, print success and the steps taken, optionally write a video."""
     from clap_core.evaluation.episode import run_episode

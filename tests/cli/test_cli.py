@@ -59,3 +59,10 @@ def test_later_subcommands_say_so_and_fail():
     for name in ("finetune-planner", "train-actor"):
         result = runner.invoke(app, [name])
         assert result.exit_code == 1 and "not implemented yet" in result.output
+
+
+def test_rollout_refuses_bad_video_settings(tmp_path):
+    result = runner.invoke(app, ["rollout", "--task", "push_button+0", "--fps", "0", "--render", str(tmp_path / "v.mp4")])
+    assert result.exit_code == 2 and not (tmp_path / "v.mp4").exists()
+    result = runner.invoke(app, ["rollout", "--task", "push_button+0", "--camera", "ceiling"])
+    assert result.exit_code == 1 and "unknown camera 'ceiling'" in result.output
