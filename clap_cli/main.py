@@ -55,14 +55,14 @@ def progress_bar() -> Progress:
 @user_errors
 def tasks(level: Optional[str] = typer.Option(None, help="train | l1 | l2 | l3 | l4 (default: every implemented variation)")):
     """List task variations and their first instruction."""
-    from clap_core.tasks.registry import all_variations, is_implemented, level_variations, make_task
+    from clap_core.tasks.registry import all_variations, level_variations, make_task
 
     ids = list(level_variations(level)) if level else all_variations()
     table = Table(title=f"GemBench variations ({level or 'all implemented'}: {len(ids)})")
     table.add_column("variation", style="cyan")
     table.add_column("instruction")
     for vid in ids:
-        table.add_row(vid, make_task(vid).instructions()[0] if is_implemented(vid) else "[dim]not implemented yet[/]")
+        table.add_row(vid, make_task(vid).instructions()[0])
     console.print(table)
 
 

@@ -10,8 +10,8 @@ def test_levels_hold_gembench_counts():
     assert len(set(TRAIN + L2 + L3 + L4)) == 92
 
 
-def test_every_training_variation_is_implemented():
-    assert [v for v in TRAIN if not is_implemented(v)] == []
+def test_every_variation_of_every_level_is_implemented():
+    assert [v for v in TRAIN + L2 + L3 + L4 if not is_implemented(v)] == []
 
 
 @pytest.mark.parametrize("name, expected", [
