@@ -12,7 +12,6 @@ comes from a generator seeded by (seed, epoch, sample index): the same sample is
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +34,6 @@ class TrajectoryConfig:
     augment: AugmentConfig | None = field(default_factory=AugmentConfig)  # None: no augmentation
     geometry: ViewGeometry = field(default_factory=ViewGeometry)
     seed: int = 0
-    episode_cache: int = 64  # episodes whose metadata (keyframes, plan) a worker keeps; observations are read one by one
 
 
 @dataclass(frozen=True)
@@ -49,8 +47,10 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig()):
         self.dataset, self.config, self.epoch = Dataset(root), config, 0
         self.refs: list[_Ref] = []
+        self.episodes: dict[str, Episode] = {}
         for row in self.dataset.index():
-            episode = read_episode(self.dataset.root / row["file"], with_observations=False)
+            # metadata only (keyframes, plan: small), kept for every episode; observations are read one by one
+            episode = self.episodes[row["file"]] = read_episode(self.dataset.root / row["file"], with_observations=False)
             followups_seen: dict[int, int] = {}
             for i, (k, is_key) in enumerate(zip(episode.obs_action, episode.obs_is_keyframe)):
                 if not is_key:
@@ -58,8 +58,6 @@ class TrajectoryDataset(torch.utils.data.Dataset):
                     if followups_seen[int(k)] > config.followups:
                         continue
                 self.refs.append(_Ref(row["file"], i, int(k)))
-        self._episode = lru_cache(maxsize=config.episode_cache)(
-            lambda f: read_episode(self.dataset.root / f, with_observations=False))
 
     def set_epoch(self, epoch: int) -> None:
         """New noise and augmentation draws for a new pass over the data."""
@@ -71,7 +69,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> dict:
         ref, cfg = self.refs[index], self.config
         rng = np.random.default_rng([cfg.seed, self.epoch, index])
-        episode: Episode = self._episode(ref.file)
+        episode: Episode = self.episodes[ref.file]
         obs = read_observation(self.dataset.root / ref.file, ref.observation)
         keyframe = episode.keyframes[ref.action]
         cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], cfg.geometry.bounds)

@@ -81,3 +81,12 @@ def test_collate_batches_tensors_and_keeps_text(root):
     batch = next(iter(DataLoader(ds, batch_size=3, collate_fn=collate_trajectories)))
     assert batch["zoom_rgb"].shape == (3, 3, 3, 64, 64) and batch["action"].shape == (3, 9)
     assert len(batch["step"]) == 3 and isinstance(batch["objects"][0], dict)
+
+
+def test_dataset_pickles_for_spawned_dataloader_workers(root):
+    """Spawned workers (macOS, Windows) receive the dataset pickled."""
+    import pickle
+
+    ds = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY))
+    clone = pickle.loads(pickle.dumps(ds))
+    torch.testing.assert_close(clone[1]["zoom_rgb"], ds[1]["zoom_rgb"])
