@@ -1,5 +1,6 @@
 """Training-data speed: building robot-trajectory samples on the fly (episode decode, fuse, full and
-zoomed views, augmentation), and DataLoader throughput with worker processes.
+zoomed views, augmentation) against reading their views from the on-disk view cache, the cache's size,
+and DataLoader throughput with worker processes.
 
     python bench/bench_datasets.py [--image-size 256] [--resolution 224] [--samples 20]
 
@@ -27,6 +28,16 @@ from clap_core.data.trajectories import TrajectoryConfig, TrajectoryDataset, col
 from clap_core.geometry import ViewGeometry
 
 
+def per_sample(ds: TrajectoryDataset, samples: int) -> float:
+    """Seconds per sample over the first `samples` indices (a warm-up sample past them first)."""
+    n = min(samples, len(ds) - 1)
+    ds[n]
+    start = time.perf_counter()
+    for i in range(n):
+        ds[i]
+    return (time.perf_counter() - start) / n
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--image-size", type=int, default=256)
@@ -51,22 +62,31 @@ def main():
         read_observation(root / row["file"], len(episode.obs_action) // 2)
         table.add_row("decode one observation of it", f"{(time.perf_counter() - start) * 1e3:.0f} ms")
         geometry = ViewGeometry(resolution=args.resolution)
-        for label, config in (("augmented", TrajectoryConfig(geometry=geometry)),
-                              ("no augmentation", TrajectoryConfig(geometry=geometry, augment=None))):
-            ds = TrajectoryDataset(root, config)
-            ds[0]  # warm-up
-            n = min(args.samples, len(ds))
-            start = time.perf_counter()
-            for i in range(n):
-                ds[i]
-            table.add_row(f"build one sample, {label}", f"{(time.perf_counter() - start) / n * 1e3:.1f} ms")
-        ds = TrajectoryDataset(root, TrajectoryConfig(geometry=geometry))
+        cache = root / "cache"
+        cached_config = TrajectoryConfig(geometry=geometry, draws_per_sample=4)
+        for label, ds in (("on the fly, augmented", TrajectoryDataset(root, TrajectoryConfig(geometry=geometry))),
+                          ("on the fly, no augmentation",
+                           TrajectoryDataset(root, TrajectoryConfig(geometry=geometry, augment=None))),
+                          ("first epoch with the view cache (build + write)",
+                           TrajectoryDataset(root, cached_config, cache=cache)),
+                          ("later epochs with the view cache (read)",
+                           TrajectoryDataset(root, cached_config, cache=cache))):
+            table.add_row(f"one sample, {label}", f"{per_sample(ds, args.samples) * 1e3:.1f} ms")
+        entries = list(ds.cache.folder.glob("*.npz"))
+        table.add_row("view cache entry (full + zoomed views, exact)",
+                      f"{sum(e.stat().st_size for e in entries) / len(entries) / 1e6:.2f} MB")
+        for i in range(len(ds)):  # every sample's first draw in the cache
+            ds[i]
         torch.set_num_threads(2)
-        for workers in (0, 2):
-            loader = DataLoader(ds, batch_size=8, shuffle=True, num_workers=workers, collate_fn=collate_trajectories)
-            start = time.perf_counter()
-            count = sum(len(batch["step"]) for batch in loader)
-            table.add_row(f"DataLoader, {workers} workers, batch 8", f"{count / (time.perf_counter() - start):.1f} samples/s")
+        for label, ds in (("on the fly", TrajectoryDataset(root, TrajectoryConfig(geometry=geometry))),
+                          ("from the view cache", TrajectoryDataset(root, cached_config, cache=cache))):
+            for workers in (0, 2):
+                loader = DataLoader(ds, batch_size=8, shuffle=True, num_workers=workers,
+                                    collate_fn=collate_trajectories)
+                start = time.perf_counter()
+                count = sum(len(batch["step"]) for batch in loader)
+                table.add_row(f"DataLoader {label}, {workers} workers, batch 8",
+                              f"{count / (time.perf_counter() - start):.1f} samples/s")
         Console(width=110).print(table)
     finally:
         shutil.rmtree(root)

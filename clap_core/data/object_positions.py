@@ -7,27 +7,39 @@ from pathlib import Path
 
 import torch
 
+from ..config import config_dict
 from ..geometry import ViewGeometry, fuse, project, render_views
 from .dataset import Dataset
 from .object_scenes import read_object_scene
+from .view_cache import ViewCache, records_key
 
 
 class ObjectPositionDataset(torch.utils.data.Dataset):
-    def __init__(self, root: Path | str, geometry: ViewGeometry = ViewGeometry()):
-        self.dataset, self.geometry = Dataset(root), geometry
+    """cache: a folder for a `ViewCache` of the rendered views (None: render every sample on the fly)."""
+
+    def __init__(self, root: Path | str, geometry: ViewGeometry | None = None, cache: Path | str | None = None):
+        self.dataset, self.geometry = Dataset(root), geometry or ViewGeometry()
         self.rows = self.dataset.index("object_scenes")
+        self.scenes = [read_object_scene(self.dataset.root / row["file"], with_observation=False) for row in self.rows]
+        self.cache = None if cache is None else ViewCache(cache, {
+            "samples": "object_positions", "geometry": config_dict(self.geometry),
+            "records": records_key(self.dataset.root, self.rows)})
 
     def __len__(self) -> int:
         return len(self.rows)
 
     def __getitem__(self, index: int) -> dict:
-        scene = read_object_scene(self.dataset.root / self.rows[index]["file"])
-        obs = scene.observation
-        cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], self.geometry.bounds)
-        views = render_views(cloud.points, cloud.colors, self.geometry)
+        scene = self.scenes[index]
+        views = self.cache.load(index, 0) if self.cache is not None else None
+        if views is None:
+            obs = read_object_scene(self.dataset.root / self.rows[index]["file"]).observation
+            cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], self.geometry.bounds)
+            views = {"views": render_views(cloud.points, cloud.colors, self.geometry)}
+            if self.cache is not None:
+                self.cache.store(index, 0, views)
         names = list(scene.objects)
         positions = torch.tensor([scene.objects[n] for n in names], dtype=torch.float32).reshape(-1, 3)
         pixels, inside = project(positions, self.geometry)
-        return {"views_rgb": views.rgb, "views_mask": views.mask, "object_names": names,
+        return {"views_rgb": views["views"].rgb, "views_mask": views["views"].mask, "object_names": names,
                 "object_positions": positions, "object_pixels": pixels, "object_inside": inside,
                 "variation": scene.id, "seed": scene.seed}

@@ -109,8 +109,9 @@ def write_object_scene(path, scene: ObjectScene) -> None:
     write_archive(path, {f"obs/{k}": v for k, v in scene.observation.items()}, meta)
 
 
-def read_object_scene(path) -> ObjectScene:
-    arrays, meta = read_archive(path, "object scene")
+def read_object_scene(path, with_observation: bool = True) -> ObjectScene:
+    """with_observation=False: the metadata only (objects and their positions), nothing decompressed."""
+    arrays, meta = read_archive(path, "object scene", None if with_observation else (lambda name: False))
     return ObjectScene(meta["task"], meta["variation"], meta["seed"], tuple(meta["cameras"]),
                        {k[4:]: v for k, v in arrays.items() if k.startswith("obs/")},
                        {k: tuple(v) for k, v in meta["objects"].items()}, meta["transform"])

@@ -5,8 +5,12 @@ the way from it) paired with the next keyframe: its action, step instruction, th
 instruction, the task-related objects with their positions, and the current sub-task's plan. It
 carries the full-scene canonical views and the views zoomed around the target keypoint, whose centre
 gets training-time noise (about +-5 cm) so that the actor learns to cope with an imperfect planner.
-Augmentation moves cloud, keypoint, action and objects by one random rigid motion. Every random draw
-comes from a generator seeded by (seed, epoch, sample index): the same sample is the same on any worker.
+Augmentation moves cloud, keypoint, action, objects and gripper pose by one random rigid motion. Every
+random draw comes from a generator seeded by (seed, draw, sample index), where the draw is the epoch (or
+the epoch modulo a fixed pool of draws): the same sample is the same on any worker.
+
+Building a sample costs about 50 ms on one CPU core, 70% of it rendering (bench/results/datasets.txt);
+with a fixed pool of draws the rendered views can be cached on disk (`view_cache`), about 8 ms to read.
 """
 
 from __future__ import annotations
@@ -17,10 +21,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..geometry import AugmentConfig, CropZoom, ViewGeometry, augment_sample, fuse, project, render_views
+from ..config import config_dict
+from ..errors import ClapError
+from ..geometry import (AugmentConfig, CropZoom, RigidTransform, ViewGeometry, fuse, project, random_transform,
+                        render_views)
 from ..sim.action import Action
 from .dataset import Dataset
 from .episode import Episode, read_episode, read_observation
+from .view_cache import ViewCache, records_key
 
 INITIAL_STEP = "the robot is currently at the initial state"
 VIEW_FIELDS = ("rgb", "xyz", "depth", "mask")
@@ -34,6 +42,17 @@ class TrajectoryConfig:
     augment: AugmentConfig | None = field(default_factory=AugmentConfig)  # None: no augmentation
     geometry: ViewGeometry = field(default_factory=ViewGeometry)
     seed: int = 0
+    # None: new noise and augmentation in every epoch. K: a fixed pool of K draws per sample, epoch e
+    # reuses draw e % K - what lets the views be cached (a sample without noise or augmentation has one).
+    draws_per_sample: int | None = None
+
+    def __post_init__(self):
+        if self.draws_per_sample is not None and self.draws_per_sample < 1:
+            raise ValueError(f"draws_per_sample is None or at least 1, got {self.draws_per_sample}")
+
+    @property
+    def random(self) -> bool:
+        return self.augment is not None or self.centre_noise > 0
 
 
 @dataclass(frozen=True)
@@ -44,11 +63,15 @@ class _Ref:
 
 
 class TrajectoryDataset(torch.utils.data.Dataset):
-    def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig()):
+    """cache: a folder for a `ViewCache` of the rendered views (None: render every sample on the fly);
+    with noise or augmentation it needs `config.draws_per_sample`."""
+
+    def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig(), cache: Path | str | None = None):
         self.dataset, self.config, self.epoch = Dataset(root), config, 0
         self.refs: list[_Ref] = []
         self.episodes: dict[str, Episode] = {}
-        for row in self.dataset.index():
+        rows = self.dataset.index()
+        for row in rows:
             # metadata only (keyframes, plan: small), kept for every episode; observations are read one by one
             episode = self.episodes[row["file"]] = read_episode(self.dataset.root / row["file"], with_observations=False)
             followups_seen: dict[int, int] = {}
@@ -58,37 +81,52 @@ class TrajectoryDataset(torch.utils.data.Dataset):
                     if followups_seen[int(k)] > config.followups:
                         continue
                 self.refs.append(_Ref(row["file"], i, int(k)))
+        self.cache = None
+        if cache is not None:
+            if config.random and config.draws_per_sample is None:
+                raise ClapError("views can be cached only for a fixed pool of noise and augmentation draws: "
+                                "set draws_per_sample (epoch e then reuses draw e % draws_per_sample)")
+            self.cache = ViewCache(cache, {"samples": "trajectories", "config": config_dict(config),
+                                           "records": records_key(self.dataset.root, rows)})
 
     def set_epoch(self, epoch: int) -> None:
         """New noise and augmentation draws for a new pass over the data."""
         self.epoch = epoch
 
+    def draw(self) -> int:
+        """Which draw of noise and augmentation this epoch's samples use."""
+        cfg = self.config
+        if not cfg.random:
+            return 0
+        return self.epoch if cfg.draws_per_sample is None else self.epoch % cfg.draws_per_sample
+
     def __len__(self) -> int:
         return len(self.refs)
 
     def __getitem__(self, index: int) -> dict:
-        ref, cfg = self.refs[index], self.config
-        rng = np.random.default_rng([cfg.seed, self.epoch, index])
+        ref, cfg, draw = self.refs[index], self.config, self.draw()
+        rng = np.random.default_rng([cfg.seed, draw, index])
         episode: Episode = self.episodes[ref.file]
-        obs = read_observation(self.dataset.root / ref.file, ref.observation)
         keyframe = episode.keyframes[ref.action]
-        cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], cfg.geometry.bounds)
-        points, action = cloud.points, keyframe.action
+        action, transform = keyframe.action, None
         names = list(keyframe.objects)
         object_positions = np.array([keyframe.objects[n] for n in names], dtype=np.float64).reshape(-1, 3)
-        keypoint = np.asarray(action.position)
         if cfg.augment is not None:
-            points, keypoint, action, transform = augment_sample(points, keypoint, action, rng, cfg.augment)
-            object_positions = transform.apply(object_positions)
+            transform = random_transform(rng, cfg.augment, action)
+            action, object_positions = transform.apply_action(action), transform.apply(object_positions)
+        keypoint = np.asarray(action.position)
         centre = keypoint + rng.uniform(-cfg.centre_noise, cfg.centre_noise, 3)
         crop = CropZoom.around(centre, cfg.geometry, cfg.zoom)
-        full = render_views(points, cloud.colors, cfg.geometry)
-        zoomed = crop.render(points, cloud.colors, cfg.geometry)
+        observed = self.cache.load(index, draw) if self.cache is not None else None
+        if observed is None:
+            observed = self._observe(ref, transform, crop)
+            if self.cache is not None:
+                self.cache.store(index, draw, observed)
         keypoint_t = torch.as_tensor(keypoint, dtype=torch.float32)
         zoomed_keypoint = crop.apply(keypoint_t)
         previous = episode.keyframes[ref.action - 1].step if ref.action > 0 else INITIAL_STEP
-        sample = {f"views_{n}": getattr(full, n) for n in VIEW_FIELDS}
-        sample |= {f"zoom_{n}": getattr(zoomed, n) for n in VIEW_FIELDS}
+        sample = {f"views_{n}": getattr(observed["views"], n) for n in VIEW_FIELDS}
+        sample |= {f"zoom_{n}": getattr(observed["zoom"], n) for n in VIEW_FIELDS}
         sample |= {
             "action": torch.as_tensor(action.to_array(), dtype=torch.float32),
             "keypoint": keypoint_t,
@@ -96,8 +134,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             "zoom_centre": torch.as_tensor(centre, dtype=torch.float32),
             "zoom_keypoint": zoomed_keypoint,
             "zoom_keypoint_pixels": project(zoomed_keypoint, cfg.geometry)[0],
-            "gripper_pose": torch.as_tensor(obs["gripper_pose"], dtype=torch.float32),
-            "gripper_open": torch.as_tensor(bool(obs["gripper_open"])),
+            "gripper_pose": observed["gripper_pose"],
+            "gripper_open": observed["gripper_open"],
             "objects": {n: torch.as_tensor(p, dtype=torch.float32) for n, p in zip(names, object_positions)},
             "object_pixels": {n: project(torch.as_tensor(p, dtype=torch.float32), cfg.geometry)[0]
                               for n, p in zip(names, object_positions)},
@@ -109,6 +147,20 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             "is_keyframe": bool(episode.obs_is_keyframe[ref.observation]),
         }
         return sample
+
+    def _observe(self, ref: _Ref, transform: RigidTransform | None, crop: CropZoom) -> dict:
+        """What the sample takes from its observation (the part a view cache stores): full and zoomed
+        views and the gripper state, moved by the augmentation."""
+        geometry = self.config.geometry
+        obs = read_observation(self.dataset.root / ref.file, ref.observation)
+        cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], geometry.bounds)
+        points, gripper_pose = cloud.points, obs["gripper_pose"]
+        if transform is not None:
+            points, gripper_pose = transform.apply(points), transform.apply_pose(gripper_pose)
+        return {"views": render_views(points, cloud.colors, geometry),
+                "zoom": crop.render(points, cloud.colors, geometry),
+                "gripper_pose": torch.as_tensor(gripper_pose, dtype=torch.float32),
+                "gripper_open": torch.as_tensor(bool(obs["gripper_open"]))}
 
 
 def collate_trajectories(batch: list[dict]) -> dict:

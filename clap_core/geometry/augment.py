@@ -1,6 +1,10 @@
 """SE(3) augmentation of a training sample: one random rigid motion (a yaw about the vertical axis through
-a pivot, then a translation) applied to the cloud, the keypoint and the target action together, so that
-the sample stays physically the same scene seen from elsewhere."""
+a pivot, then a translation) that the sample applies to its cloud, keypoint, target action, objects and
+gripper pose together, so that it stays physically the same scene seen from elsewhere.
+
+    transform = random_transform(rng, config, action)   # redrawn while the action would leave the bounds
+    cloud, action = transform.apply(cloud), transform.apply_action(action)
+"""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ..sim.action import Action
+from ..sim.action import Action, canonical_quaternion
 from ..sim.transforms import matrix_from_quat, quat_from_matrix, rot_z
 from ..sim.world import SCENE_BOUNDS
 from .views import ArrayLike, Bounds
@@ -47,11 +51,16 @@ class RigidTransform:
                                 for x in (rotation, offset))
         return points @ rotation.T + offset
 
+    def apply_pose(self, pose: np.ndarray) -> np.ndarray:
+        """A pose (7,): position, then quaternion xyzw (e.g. the gripper's), moved and rotated."""
+        pose = np.asarray(pose, dtype=np.float64)
+        return np.concatenate([self.apply(pose[:3]), canonical_quaternion(
+            quat_from_matrix(self.rotation @ matrix_from_quat(pose[3:])))])
+
     def apply_action(self, action: Action) -> Action:
-        """Position moved and orientation rotated (the quaternion kept with w >= 0 by `Action`)."""
-        quaternion = quat_from_matrix(self.rotation @ matrix_from_quat(action.quaternion))
-        return Action(tuple(self.apply(np.asarray(action.position))), tuple(quaternion), action.gripper_open,
-                      action.ignore_collisions)
+        """Position moved and orientation rotated (the quaternion kept with w >= 0)."""
+        pose = self.apply_pose(np.concatenate([action.position, action.quaternion]))
+        return Action(tuple(pose[:3]), tuple(pose[3:]), action.gripper_open, action.ignore_collisions)
 
 
 def random_transform(rng: np.random.Generator, config: AugmentConfig = AugmentConfig(),
@@ -71,9 +80,3 @@ def random_transform(rng: np.random.Generator, config: AugmentConfig = AugmentCo
             return transform
     return RigidTransform.identity()
 
-
-def augment_sample(points: ArrayLike, keypoint: ArrayLike, action: Action, rng: np.random.Generator,
-                   config: AugmentConfig = AugmentConfig()) -> tuple[ArrayLike, ArrayLike, Action, RigidTransform]:
-    """Move a sample's cloud (..., N, 3), keypoint (3,) and target action by one random rigid motion."""
-    transform = random_transform(rng, config, action)
-    return transform.apply(points), transform.apply(keypoint), transform.apply_action(action), transform

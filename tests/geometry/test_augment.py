@@ -1,7 +1,7 @@
 import numpy as np
 import torch
 
-from clap_core.geometry import AugmentConfig, augment_sample, random_transform
+from clap_core.geometry import AugmentConfig, RigidTransform, random_transform
 from clap_core.sim.action import Action
 from clap_core.sim.transforms import matrix_from_quat, top_down_quat, yaw_of
 
@@ -19,7 +19,8 @@ def test_cloud_keypoint_and_action_move_together():
     rng = np.random.default_rng(0)
     for _ in range(20):
         cloud, keypoint = _sample(rng)
-        new_cloud, new_keypoint, new_action, _ = augment_sample(cloud, keypoint, ACTION, rng)
+        transform = random_transform(rng, AugmentConfig(), ACTION)
+        new_cloud, new_keypoint, new_action = transform.apply(cloud), transform.apply(keypoint), transform.apply_action(ACTION)
         # rigid: distances from the keypoint to the cloud's points are kept
         assert torch.allclose((new_cloud - new_keypoint).norm(dim=1), (cloud - keypoint).norm(dim=1))
         # the action stays at the same place relative to the object: offset rotated by the same yaw
@@ -48,9 +49,8 @@ def test_draws_stay_in_the_configured_ranges_and_cover_them():
 
 def test_the_same_seed_gives_the_same_augmentation():
     cloud, keypoint = _sample(np.random.default_rng(2))
-    a = augment_sample(cloud, keypoint, ACTION, np.random.default_rng(7))
-    b = augment_sample(cloud, keypoint, ACTION, np.random.default_rng(7))
-    assert torch.equal(a[0], b[0]) and a[2] == b[2]
+    a, b = (random_transform(np.random.default_rng(7), AugmentConfig(), ACTION) for _ in range(2))
+    assert torch.equal(a.apply(cloud), b.apply(cloud)) and a.apply_action(ACTION) == b.apply_action(ACTION)
 
 
 def test_an_action_is_never_pushed_out_of_the_bounds():
@@ -63,5 +63,15 @@ def test_an_action_is_never_pushed_out_of_the_bounds():
 
 def test_nan_padding_survives_augmentation():
     cloud = torch.tensor([[0.1, 0.2, 0.9], [np.nan, np.nan, np.nan]])
-    new_cloud, _, _, _ = augment_sample(cloud, torch.tensor(OBJECT), ACTION, np.random.default_rng(4))
+    new_cloud = random_transform(np.random.default_rng(4), AugmentConfig(), ACTION).apply(cloud)
     assert torch.isnan(new_cloud[1]).all() and not torch.isnan(new_cloud[0]).any()
+
+
+def test_a_pose_moves_like_an_action():
+    """The gripper's pose (position, quaternion xyzw) follows the same motion as the target action."""
+    transform = random_transform(np.random.default_rng(5), AugmentConfig(), ACTION)
+    pose = transform.apply_pose(np.concatenate([ACTION.position, ACTION.quaternion]))
+    moved = transform.apply_action(ACTION)
+    np.testing.assert_allclose(pose, np.concatenate([moved.position, moved.quaternion]))
+    identity = RigidTransform.identity().apply_pose(np.concatenate([ACTION.position, ACTION.quaternion]))
+    np.testing.assert_allclose(identity, np.concatenate([ACTION.position, ACTION.quaternion]), atol=1e-12)
