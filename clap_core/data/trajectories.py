@@ -10,7 +10,7 @@ random draw comes from a generator seeded by (seed, draw, sample index), where t
 the epoch modulo a fixed pool of draws): the same sample is the same on any worker.
 
 Building a sample costs about 50 ms on one CPU core, 70% of it rendering (bench/results/datasets.txt);
-with a fixed pool of draws the rendered views can be cached on disk (`view_cache`), about 8 ms to read.
+with a fixed pool of draws the rendered views can be cached on disk (`view_cache`), about 11 ms to read.
 """
 
 from __future__ import annotations
