@@ -17,9 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .urdf import Joint, Link, Shape, urdf_text
+from .urdf import Joint, Link, Rgba, Shape, urdf_text
 
-Rgba = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 
 DOOR_GAP = 0.003  # between a door and the body around it

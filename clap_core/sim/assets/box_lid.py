@@ -14,9 +14,7 @@ import numpy as np
 
 from ..transforms import quat_from_yaw, rot_z
 from ..world import World
-from .urdf import Joint, Link, Shape, link_index, load_urdf, urdf_text
-
-Rgba = tuple[float, float, float, float]
+from .urdf import Joint, Link, Rgba, Shape, link_index, load_urdf, urdf_text
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jar import ring_shapes
-from .urdf import Link, Shape, urdf_text
+from .ring import ring_shapes
+from .urdf import Link, Rgba, Shape, urdf_text
 
-Rgba = tuple[float, float, float, float]
 METAL: Rgba = (0.55, 0.55, 0.5, 1.0)
 
 

@@ -16,9 +16,8 @@ import pybullet as pb
 from ..transforms import matrix_from_quat, quat_from_yaw
 from ..world import TABLE_HEIGHT
 from .shelves import ShelfSpec
-from .urdf import Joint, Link, Shape, link_index, load_urdf, urdf_text
+from .urdf import Joint, Link, Rgba, Shape, link_index, load_urdf, urdf_text
 
-Rgba = tuple[float, float, float, float]
 GAP = 0.004  # clearance around a drawer front inside its compartment
 
 

@@ -1,7 +1,6 @@
 """A cup generated from parameters: an open cylinder made of a base disk and flat wall segments.
 
-The wall is a ring of thin boxes rather than a mesh so that PyBullet collides with the true hollow
-shape (a convex hull would fill the cup) and a gripper can close on the rim wall, one finger inside
+The wall is a ring of thin boxes (`ring`), so a gripper can close on the rim wall, one finger inside
 and one outside. A flared cup (rim wider than the bottom) has its segments leaning outwards, so that
 identical cups nest. The body frame is at the centre of the cup's bottom face.
 """
@@ -12,9 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .urdf import Link, Shape, urdf_text
-
-Rgba = tuple[float, float, float, float]
+from .ring import ring_shapes
+from .urdf import Link, Rgba, Shape, urdf_text
 
 
 @dataclass(frozen=True)
@@ -54,16 +52,9 @@ class CupGeometry:
 def cup_urdf(rgba: Rgba, geometry: CupGeometry = CupGeometry(), mass: float = 0.1) -> str:
     g = geometry
     base = Shape("cylinder", (g.radius, g.wall), xyz=(0.0, 0.0, g.wall / 2), rgba=rgba)
-    # Segments as long as the outer chord at the rim, so that neighbours meet on the outside without gaps.
-    chord = 2 * g.rim_radius * np.tan(np.pi / g.segments)
     wall_height = g.height - g.wall
-    # each segment's middle: half a wall thickness in from the outer surface's middle, across the leaning wall
-    lean = g.lean
-    radial = g.radius + g.flare / 2 - g.wall / 2 * np.cos(lean)
-    z = g.wall + wall_height / 2 + g.wall / 2 * np.sin(lean)
-    walls = [
-        Shape("box", (g.wall, chord, wall_height / np.cos(lean)), xyz=(radial * np.cos(a), radial * np.sin(a), z),
-              rpy=(0.0, lean, a), rgba=rgba)
-        for a in g.segment_angles
-    ]
+    # the wall's middle at mid-height: half a wall thickness in from the outer surface, across the leaning wall
+    radial = g.radius + g.flare / 2 - g.wall / 2 * np.cos(g.lean)
+    z = g.wall + wall_height / 2 + g.wall / 2 * np.sin(g.lean)
+    walls = ring_shapes(radial - g.wall / 2, g.wall, wall_height, z, rgba, g.segments, flare=-g.lean)
     return urdf_text("cup", [Link("base", [base, *walls], mass)])

@@ -17,9 +17,8 @@ import pybullet as pb
 
 from ..transforms import quat_from_yaw
 from ..world import World
-from .urdf import Joint, Link, Shape, link_index, load_urdf, urdf_text
+from .urdf import Joint, Link, Rgba, Shape, link_index, load_urdf, urdf_text
 
-Rgba = tuple[float, float, float, float]
 
 LATCH_THICKNESS = 0.008  # x extent of the cam behind the leaf
 LATCH_CLEARANCE = 0.001  # gap between the cam and the back of the leaf / post

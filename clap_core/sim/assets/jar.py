@@ -1,7 +1,6 @@
-"""A jar and its lid generated from parameters, and the circular wall they (and sockets) are made of.
+"""A jar and its lid generated from parameters.
 
-URDF has no tube primitive and a convex hull would fill the opening, so a hollow body's wall is a ring
-of thin boxes. Every body here has its frame at the centre of its bounding box, which is also where
+Every body here has its frame at the centre of its bounding box, which is also where
 the URDF writer puts the centre of mass, so that `World.pose` (the centre-of-mass frame) is the body
 frame and the geometry's key points below are offsets in that frame.
 """
@@ -12,24 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .urdf import Link, Shape, urdf_text
-
-Rgba = tuple[float, float, float, float]
-
-
-def ring_shapes(inner_radius: float, thickness: float, height: float, z: float, rgba: Rgba,
-                segments: int = 16, flare: float = 0.0) -> list[Shape]:
-    """A circular wall between the planes `z -+ height / 2`, centred on the z axis, with `inner_radius` at
-    mid-height. `flare` (rad) leans the wall outwards towards the bottom, making a frustum (a lamp shade).
-    Segments are as long as the widest outer chord, so that neighbours meet on the outside without gaps."""
-    outer = inner_radius + thickness + height / 2 * np.tan(flare)
-    middle = inner_radius + thickness / 2
-    chord = 2 * outer * np.tan(np.pi / segments)
-    return [
-        Shape("box", (thickness, chord, height / np.cos(flare)), xyz=(middle * np.cos(a), middle * np.sin(a), z),
-              rpy=(0.0, -flare, a), rgba=rgba)
-        for a in np.arange(segments) * (2 * np.pi / segments)
-    ]
+from .ring import ring_shapes
+from .urdf import Link, Rgba, Shape, urdf_text
 
 
 @dataclass(frozen=True)

@@ -12,11 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .jar import ring_shapes
+from .ring import ring_shapes
 from .objects import BUTTON_TRAVEL
-from .urdf import Joint, Link, Shape, urdf_text
+from .urdf import Joint, Link, Rgba, Shape, urdf_text
 
-Rgba = tuple[float, float, float, float]
 BULB_OFF: Rgba = (0.5, 0.5, 0.47, 1.0)  # unlit frosted glass
 BULB_LIT: Rgba = (1.0, 0.95, 0.35, 1.0)  # glowing warm yellow
 

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from .urdf import Joint, Link, Shape, urdf_text
-
-Rgba = tuple[float, float, float, float]
+from .urdf import Joint, Link, Rgba, Shape, urdf_text
 
 
 def block_urdf(size: tuple[float, float, float], rgba: Rgba, mass: float = 0.1) -> str:

@@ -20,9 +20,8 @@ from itertools import combinations
 import numpy as np
 
 from .objects import cylinder_urdf
-from .urdf import Link, Shape, urdf_text, write_cached
+from .urdf import Link, Rgba, Shape, urdf_text, write_cached
 
-Rgba = tuple[float, float, float, float]
 DARK: Rgba = (0.05, 0.05, 0.05, 1.0)
 
 

@@ -13,9 +13,7 @@ import numpy as np
 
 from ..transforms import matrix_from_quat, quat_from_yaw, rot_z
 from ..world import TABLE_HEIGHT
-from .urdf import Link, Shape, load_urdf, urdf_text
-
-Rgba = tuple[float, float, float, float]
+from .urdf import Link, Rgba, Shape, load_urdf, urdf_text
 
 
 @dataclass(frozen=True)

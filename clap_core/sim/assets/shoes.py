@@ -11,9 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .urdf import Link, Shape, urdf_text
-
-Rgba = tuple[float, float, float, float]
+from .urdf import Link, Rgba, Shape, urdf_text
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .appliances import LEVEL_CYLINDER, Appliance, Handle, HingedPanel, Rgba, handle_link
-from .urdf import Joint, Link, Shape, urdf_text
+from .appliances import LEVEL_CYLINDER, Appliance, Handle, HingedPanel, handle_link
+from .urdf import Joint, Link, Rgba, Shape, urdf_text
 
 PEDESTAL_HEIGHT = 0.06  # the toilet's bowl stands on a narrower foot this high
 

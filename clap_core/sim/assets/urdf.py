@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from ..world import World
 
 Vec3 = tuple[float, float, float]
+Rgba = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,7 @@ class Shape:
     size: tuple[float, ...]
     xyz: Vec3 = (0.0, 0.0, 0.0)
     rpy: Vec3 = (0.0, 0.0, 0.0)
-    rgba: tuple[float, float, float, float] | None = None
+    rgba: Rgba | None = None
     collide: bool = True
     visual: bool = True
     mesh: str | None = None
