@@ -99,7 +99,7 @@ def collect(
                 failed.append(outcome)
             progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
     for f in failed:
-        console.print(f"[yellow]expert failed[/] {f.variation} seed {f.seed}: {f.reason}")
+        console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {f.reason}")
     what = "object scenes" if cfg.object_scenes else "episodes"
     console.print(f"{out_dir}: {kept} new {what} kept, {len(failed)} failed"
                   + ("; nothing left to do" if total == 0 else ""))

@@ -13,3 +13,8 @@ class UnknownTaskError(ClapError):
 
 class CorruptDataError(ClapError):
     pass
+
+
+class SceneError(ClapError):
+    """A task could not lay out the scene of a seed (its sampler found no arrangement). Deterministic for
+    the seed, whatever the policy: collection skips the seed, evaluation scores the episode as failed."""

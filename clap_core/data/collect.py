@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..config import config_dict
+from ..errors import SceneError
 from ..parallel import run_jobs
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
@@ -71,7 +72,10 @@ def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
     root, variation, seed, config = args
     env = process_env(variation, _env_config(config))
     if config.kind == "object_scenes":
-        scene = record_object_scene(env, seed)
+        try:
+            scene = record_object_scene(env, seed)
+        except SceneError as e:
+            return EpisodeOutcome(variation, seed, False, f"scene_error: {e}"), None
         write_object_scene(Path(root) / object_scene_filename(variation, seed), scene)
         return EpisodeOutcome(variation, seed, True), Dataset.object_scene_row(scene)
     rec = RecordingConfig(config.followup_observations, config.followup_interval_s)
@@ -101,7 +105,7 @@ def collect(out_dir: Path, config: CollectConfig) -> tuple[int, Iterator[Episode
             if outcome.success:
                 dataset.add(config.kind, row)
             else:
-                dataset.add_failure(outcome.variation, outcome.seed, outcome.reason)
+                dataset.add_failure(config.kind, outcome.variation, outcome.seed, outcome.reason)
             yield outcome
 
     return len(jobs), run()

@@ -2,7 +2,7 @@
 
     meta.json              format version, the resolved config of each collection kind that wrote here
     episodes.jsonl         one line per kept expert episode          (files under episodes/)
-    failed.jsonl           expert failures, with the reason
+    failed.jsonl           seeds that gave no record (expert failure, unbuildable scene), with the kind and reason
     object_scenes.jsonl    one line per object-position scene        (files under object_scenes/)
 """
 
@@ -85,14 +85,14 @@ class Dataset:
     def index(self, kind: str = "episodes") -> list[dict]:
         return _read_jsonl(self.root / INDEX[kind])
 
-    def failures(self) -> list[dict]:
-        return _read_jsonl(self.root / FAILED)
+    def failures(self, kind: str = "episodes") -> list[dict]:
+        return [r for r in _read_jsonl(self.root / FAILED) if r.get("kind", "episodes") == kind]
 
     def done(self, kind: str = "episodes") -> set[tuple[str, int]]:
-        """(variation id, seed) pairs already settled: records whose file exists, and expert failures."""
+        """(variation id, seed) pairs already settled: records whose file exists, and failures (the expert's,
+        or a scene the task cannot lay out; both are deterministic for the seed)."""
         kept = {(r["id"], r["seed"]) for r in self.index(kind) if (self.root / r["file"]).exists()}
-        failed = {(r["id"], r["seed"]) for r in self.failures()} if kind == "episodes" else set()
-        return kept | failed
+        return kept | {(r["id"], r["seed"]) for r in self.failures(kind)}
 
     @staticmethod
     def episode_row(episode: Episode) -> dict:
@@ -108,8 +108,8 @@ class Dataset:
     def add(self, kind: str, row: dict) -> None:
         self._append(INDEX[kind], row)
 
-    def add_failure(self, variation_id: str, seed: int, reason: str) -> None:
-        self._append(FAILED, {"id": variation_id, "seed": seed, "reason": reason})
+    def add_failure(self, kind: str, variation_id: str, seed: int, reason: str) -> None:
+        self._append(FAILED, {"kind": kind, "id": variation_id, "seed": seed, "reason": reason})
 
     def _append(self, name: str, row: dict) -> None:
         with open(self.root / name, "a") as f:

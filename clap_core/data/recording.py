@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SceneError
 from ..tasks.env import TaskEnv
 from .episode import Episode, stack_observations
 
@@ -18,8 +19,12 @@ class RecordingConfig:
 
 def record_expert_episode(env: TaskEnv, seed: int, config: RecordingConfig = RecordingConfig()
                           ) -> tuple[Episode | None, str]:
-    """One expert episode from `seed`: the episode, or None and why it was not a success."""
-    env.reset(seed)
+    """One expert episode from `seed`: the episode, or None and why it was not a success (a scene the
+    task cannot lay out included)."""
+    try:
+        env.reset(seed)
+    except SceneError as e:
+        return None, f"scene_error: {e}"
     observations, obs_action, obs_is_keyframe, keyframes = [], [], [], []
     interval = max(1, round(config.followup_interval_s * env.world.physics.rate_hz))
     sim_steps = 0

@@ -6,6 +6,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable
 
+from ..errors import SceneError
 from ..policy.base import History, Policy, StepRecord
 from ..tasks.env import TaskEnv
 
@@ -27,7 +28,10 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
     `after_reset` runs once the scene is built (e.g. to start a video)."""
     start = time.perf_counter()
     render = not policy.privileged  # the expert reads the true state; rendering for it is wasted time
-    env.reset(seed)
+    try:
+        env.reset(seed)
+    except SceneError as e:  # the same seed fails for every policy, so comparisons stay fair
+        return EpisodeResult(env.task.id, seed, False, 0, f"scene_error: {e}", time.perf_counter() - start)
     observation = env.observe(render)
     if after_reset is not None:
         after_reset()

@@ -7,6 +7,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import SceneError
 from ..sim.action import Action
 from ..sim.cameras import CameraConfig, CameraFrame, Cameras
 from ..sim.motion import MotionConfig, MotionPlanner, MotionResult
@@ -54,7 +55,10 @@ class TaskEnv:
         self.world.reset()
         self.robot = Panda(self.world)
         self.cameras = Cameras(self.world, self.robot.id, self.config.cameras)
-        self.task.build(self, rng)
+        try:
+            self.task.build(self, rng)
+        except SceneError as e:
+            raise SceneError(f"{self.task.id} scene {seed}: {e}") from None
         self.world.settle()
         instructions = self.task.instructions()
         self.instruction = instructions[int(rng.integers(len(instructions)))]

@@ -15,6 +15,7 @@ from typing import Callable
 import numpy as np
 import pybullet as pb
 
+from ..errors import SceneError
 from ..sim.robot import HOME
 from ..sim.transforms import matrix_from_quat, quat_from_matrix
 from ..sim.world import World
@@ -40,7 +41,7 @@ def load_opened(env, rng: np.random.Generator, load: Callable[[], tuple[int, int
         if not pb.getClosestPoints(body, env.robot.id, ROBOT_CLEARANCE, physicsClientId=client):
             return body
         pb.removeBody(body, physicsClientId=client)
-    raise RuntimeError("could not place the opened part clear of the robot")
+    raise SceneError("could not place the opened part clear of the robot")
 
 
 @dataclass(frozen=True)

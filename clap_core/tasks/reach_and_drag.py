@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from ..errors import SceneError
 from ..sim.assets import load_urdf
 from ..sim.assets.objects import block_urdf, flat_target_urdf
 from ..sim.robot import BASE_POSITION
@@ -150,7 +151,7 @@ class ReachAndDrag(Task):
             cube, target = spots[0][:2], spots[1][:2]
             if DRAG[0] <= np.linalg.norm(target - cube) <= DRAG[1] and Drag.plan(cube, target) is not None:
                 return stick, yaw, spots
-        raise RuntimeError("could not lay out a reachable drag")
+        raise SceneError("could not lay out a reachable drag")
 
     def success(self, env):
         cube, _ = env.world.pose("cube")

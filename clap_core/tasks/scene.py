@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import SceneError
 from ..sim.world import TABLE_HEIGHT
 
 # Where objects may stand: reachable by the Panda from above and seen by the cameras.
@@ -11,19 +12,25 @@ WORKSPACE = ((0.05, -0.30), (0.50, 0.30))
 
 
 def sample_positions(rng: np.random.Generator, radii, region=WORKSPACE, taken=(), margin: float = 0.02,
-                     max_tries: int = 2000) -> list[np.ndarray]:
+                     max_tries: int = 2000, restarts: int = 50) -> list[np.ndarray]:
     """Table positions (x, y, table height) for discs of the given radii, none overlapping each other or
-    the `taken` discs ((x, y, r) triples)."""
+    the `taken` discs ((x, y, r) triples).
+
+    Discs are placed one after another; when the first ones leave no room for the next (a crowded region),
+    the whole arrangement is drawn again, up to `restarts` times. A scene placed at the first attempt
+    consumes the generator exactly as before restarts existed, so its seed gives the same scene."""
     (x0, y0), (x1, y1) = region
-    placed = [tuple(t) for t in taken]
-    out = []
-    for r in radii:
-        for _ in range(max_tries):
-            x, y = rng.uniform(x0 + r, x1 - r), rng.uniform(y0 + r, y1 - r)
-            if all(np.hypot(x - px, y - py) >= r + pr + margin for px, py, pr in placed):
-                placed.append((x, y, r))
-                out.append(np.array([x, y, TABLE_HEIGHT]))
-                break
+    for _ in range(restarts):
+        placed, out = [tuple(t) for t in taken], []
+        for r in radii:
+            for _ in range(max_tries):
+                x, y = rng.uniform(x0 + r, x1 - r), rng.uniform(y0 + r, y1 - r)
+                if all(np.hypot(x - px, y - py) >= r + pr + margin for px, py, pr in placed):
+                    placed.append((x, y, r))
+                    out.append(np.array([x, y, TABLE_HEIGHT]))
+                    break
+            else:
+                break  # no room left for this disc: start the arrangement again
         else:
-            raise RuntimeError(f"could not place {len(radii)} objects in {region}")
-    return out
+            return out
+    raise SceneError(f"could not place {len(radii)} objects in {region} in {restarts} attempts")
