@@ -23,6 +23,7 @@ class MotionConfig:
     joint_step: float = 0.05  # rad, resolution of collision checking along a joint path
     cartesian_step: float = 0.01  # m, spacing of IK waypoints on a straight Cartesian move
     cartesian_rotation_step: float = 0.1  # rad, the same for the turn of a Cartesian move (a twist in place)
+    cartesian_refinements: int = 3  # times a waypoint out of IK's reach is approached in halves
     penetration_tolerance: float = 0.002  # m, contact deeper than this is a collision
     rrt_iterations: int = 1500
     rrt_step: float = 0.3  # rad
@@ -130,17 +131,36 @@ class MotionPlanner:
         turn = 2 * np.arccos(min(1.0, abs(float(np.dot(quat0, action.quaternion)))))
         n = max(1, int(np.ceil(np.linalg.norm(target - pos0) / self.config.cartesian_step)),
                 int(np.ceil(turn / self.config.cartesian_rotation_step)))
+
+        def waypoint(t: float, q: np.ndarray) -> np.ndarray | None:
+            return self.robot.inverse(pos0 + (target - pos0) * t, pb.getQuaternionSlerp(quat0, action.quaternion, t), [q])
+
         path, q = [start], start
-        for t in np.linspace(0, 1, n + 1)[1:]:
-            quat = pb.getQuaternionSlerp(quat0, action.quaternion, t)
-            q_next = self.robot.inverse(pos0 + (target - pos0) * t, quat, [q])
-            if q_next is None:
-                return None, "ik_failed: the straight Cartesian path leaves the reachable space"
-            if np.abs(q_next - q).max() > 0.5:
-                return None, "ik_failed: the straight Cartesian path needs a joint flip"
-            path.append(q_next)
-            q = q_next
+        for t0, t1 in zip(np.linspace(0, 1, n + 1)[:-1], np.linspace(0, 1, n + 1)[1:]):
+            steps, reason = self._cartesian_steps(waypoint, q, t0, t1, self.config.cartesian_refinements)
+            if steps is None:
+                return None, reason
+            path += steps
+            q = steps[-1]
         return path, ""
+
+    def _cartesian_steps(self, waypoint, q, t0: float, t1: float, refinements: int):
+        """Joint configurations from q (at t0) to the waypoint at t1. A waypoint that IK cannot reach from
+        the last one, or only with a jump, is approached in halves: near a wrist singularity the redundant
+        joints turn fast for a small move of the hand, and IK seeded too far away loses them."""
+        q1 = waypoint(t1, q)
+        if q1 is not None and np.abs(q1 - q).max() <= 0.5:
+            return [q1], ""
+        if refinements == 0:
+            if q1 is None:
+                return None, "ik_failed: the straight Cartesian path leaves the reachable space"
+            return None, "ik_failed: the straight Cartesian path needs a joint flip"
+        middle = (t0 + t1) / 2
+        first, reason = self._cartesian_steps(waypoint, q, t0, middle, refinements - 1)
+        if first is None:
+            return None, reason
+        second, reason = self._cartesian_steps(waypoint, first[-1], middle, t1, refinements - 1)
+        return (None, reason) if second is None else (first + second, "")
 
     def _rrt_connect(self, start, goal, obstacles):
         lo, hi, step = self.robot.lower, self.robot.upper, self.config.rrt_step

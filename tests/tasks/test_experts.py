@@ -53,3 +53,13 @@ def test_expert_steps_follow_language_plan(variation, small_env_config):
 def test_instructions_are_paraphrased(variation):
     instructions = make_task(variation).instructions()
     assert len(instructions) >= 3 and len(set(instructions)) == len(instructions)
+
+
+def test_a_straight_insertion_near_a_wrist_singularity_is_refined(small_env_config):
+    """Scene 7012 of put_groceries_in_cupboard+0: carrying the box into the cupboard turns the redundant
+    wrist joints fast; at the default waypoint spacing IK lost them, and the planner now halves the steps."""
+    env = TaskEnv("put_groceries_in_cupboard+0", small_env_config)
+    env.reset(7012)
+    run_expert(env)
+    assert env.success()
+    env.close()
