@@ -32,6 +32,7 @@ class MotionConfig:
     settle_tolerance: float = 2e-3  # rad
     max_settle_steps: int = 240
     ik_seeds: int = 6
+    goal_limit_margin: float = 0.3  # rad: a planned move's goal keeps this far inside the joint ranges when it can
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,8 @@ class MotionPlanner:
         try:
             if action.ignore_collisions:
                 return self._plan_cartesian(start, action)
-            goal = self.robot.inverse(action.position, action.quaternion, self._seeds(start))
+            goal = self.robot.inverse(action.position, action.quaternion, self._seeds(start),
+                                      limit_margin=self.config.goal_limit_margin)
             if goal is None:
                 return None, "ik_failed: no joint solution reaches the target pose"
             obstacles = self._obstacles()

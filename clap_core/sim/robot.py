@@ -103,8 +103,10 @@ class Panda:
         for j, v in zip(ARM_JOINTS, q):
             pb.resetJointState(self.id, j, float(v), physicsClientId=c)
 
-    def inverse(self, position, quaternion, seeds, tol_pos: float = 2e-3, tol_rot: float = 0.02):
-        """IK on the grasp link from several seeds; returns the solution closest to the first seed, or None."""
+    def inverse(self, position, quaternion, seeds, tol_pos: float = 2e-3, tol_rot: float = 0.02,
+                limit_margin: float = 0.0):
+        """IK on the grasp link from several seeds; returns the solution closest to the first seed among
+        those at least `limit_margin` (rad) inside every joint's range if any, or None."""
         c = self.world.client
         saved = self.joints()
         solutions = []
@@ -134,8 +136,11 @@ class Panda:
         self._teleport(saved)
         if not solutions:
             return None
+        # A solution at the edge of a joint's range leaves no room for the next move (a straight push from
+        # there can run into the limit), so one with room is preferred when the seeds found one.
+        roomy = [s for s in solutions if np.minimum(s - self.lower, self.upper - s).min() >= limit_margin]
         ref = np.asarray(seeds[0])
-        return min(solutions, key=lambda s: float(np.abs(s - ref).sum()))
+        return min(roomy or solutions, key=lambda s: float(np.abs(s - ref).sum()))
 
     # ------------------------------------------------------------------ grasping
     def finger_contacts(self) -> set[tuple[int, int]]:
