@@ -55,11 +55,14 @@ def test_instructions_are_paraphrased(variation):
     assert len(instructions) >= 3 and len(set(instructions)) == len(instructions)
 
 
-def test_a_straight_insertion_near_a_wrist_singularity_is_refined(small_env_config):
-    """Scene 7012 of put_groceries_in_cupboard+0: carrying the box into the cupboard turns the redundant
-    wrist joints fast; at the default waypoint spacing IK lost them, and the planner now halves the steps."""
-    env = TaskEnv("put_groceries_in_cupboard+0", small_env_config)
-    env.reset(7012)
+@pytest.mark.parametrize("variation, seed", [("put_groceries_in_cupboard+0", 7012), ("put_groceries_in_cupboard+0", 2000),
+                                             ("put_all_groceries_in_cupboard+0", 1008)])
+def test_straight_insertions_that_ran_into_the_wrist_limits(variation, seed, small_env_config):
+    """Scenes where carrying a grocery into the cupboard failed: IK lost the fast-turning redundant wrist
+    joints at the default waypoint spacing (7012; the planner now halves such steps), or the carry ended at
+    the wrist's limit, leaving no room for the push in (the others; planned goals now keep a margin)."""
+    env = TaskEnv(variation, small_env_config)
+    env.reset(seed)
     run_expert(env)
     assert env.success()
     env.close()
