@@ -14,7 +14,7 @@ import numpy as np
 import pybullet as pb
 
 from .action import Action
-from .robot import HAND_LINK, HOME, Panda
+from .robot import HAND_LINK, HOME, SELF_COLLISION_PAIRS, Panda
 from .world import World
 
 
@@ -79,12 +79,15 @@ class MotionPlanner:
             movers.append((att.body, [-1]))
         for body, links in movers:
             for obstacle in obstacles:
-                if obstacle == self.world.bodies["table"] and body == self.robot.id:
-                    links = range(2, 12)  # the base links stand on the table
-                for link in links:
+                standing = obstacle == self.world.bodies["table"] and body == self.robot.id
+                for link in range(2, 12) if standing else links:  # the base links stand on the table
                     pts = pb.getClosestPoints(body, obstacle, 0.0, linkIndexA=link, physicsClientId=c)
                     if any(p[8] < tol for p in pts):
                         return True
+        for a, b in SELF_COLLISION_PAIRS:
+            pts = pb.getClosestPoints(self.robot.id, self.robot.id, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=c)
+            if any(p[8] < tol for p in pts):
+                return True
         return False
 
     def _segment_free(self, a, b, obstacles) -> bool:

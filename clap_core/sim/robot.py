@@ -13,6 +13,11 @@ ARM_JOINTS = tuple(range(7))
 FINGER_JOINTS = (9, 10)
 HAND_LINK = 8
 GRASP_LINK = 11  # panda_grasptarget, between the fingertips: actions are poses of this link
+# Link pairs (-1: the base, panda_link0) that can meet when the arm folds on itself: the hand and fingers
+# against the base, shoulder and upper arm, the last two arm links against the base and shoulder. The
+# simulation does not collide a body with itself, so the planner checks these.
+SELF_COLLISION_PAIRS = (tuple((hand, link) for hand in (8, 9, 10) for link in (-1, 0, 1, 2, 3))
+                        + tuple((6, link) for link in (-1, 0, 1, 2)) + tuple((5, link) for link in (-1, 0, 1)))
 FINGER_OPEN = 0.04
 BASE_POSITION = (-0.30, 0.0, TABLE_HEIGHT)
 HOME = (0.0, -0.35, 0.0, -2.3, 0.0, 1.95, 0.785)

@@ -5,7 +5,7 @@ from clap_core.sim.action import Action
 from clap_core.sim.assets import load_urdf
 from clap_core.sim.assets.objects import block_urdf
 from clap_core.sim.motion import MotionPlanner
-from clap_core.sim.robot import Panda
+from clap_core.sim.robot import HOME, Panda
 from clap_core.sim.transforms import top_down_quat
 from clap_core.sim.world import TABLE_HEIGHT, World
 
@@ -39,6 +39,15 @@ def test_goal_inside_an_obstacle_is_refused(sim):
     load_urdf(world, block_urdf((0.2, 0.2, 0.2), (0, 0, 1, 1)), (0.35, 0.0, TABLE_HEIGHT + 0.1), fixed=True)
     result = planner.move(Action((0.35, 0.0, TABLE_HEIGHT + 0.1), top_down_quat(0.0), True))
     assert not result.ok and result.reason.startswith("goal_in_collision")
+
+
+def test_the_arm_folded_onto_itself_is_a_collision(sim):
+    """PyBullet does not collide the robot with itself, so the planner must: the hand pressed into the
+    shoulder is refused even with no obstacle around; the home pose is free."""
+    _, _, planner = sim
+    assert planner.in_collision(np.array([0.0, -1.7, 0.0, -3.0, 0.0, 0.5, 0.785]), obstacles=[])
+    assert planner.in_collision(np.array([0.0, -0.35, 2.8, -2.9, 2.8, 3.6, 0.785]), obstacles=[])
+    assert not planner.in_collision(np.array(HOME), obstacles=[])
 
 
 def test_plans_around_a_wall(sim):
