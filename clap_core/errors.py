@@ -7,8 +7,14 @@ class ClapError(Exception):
     exit_code = 1
 
 
-class UnknownTaskError(ClapError):
+class UsageError(ClapError):
+    """A bad command line or config value: the user asked for something that cannot be done (exit status 2)."""
+
     exit_code = 2
+
+
+class UnknownTaskError(UsageError):
+    pass
 
 
 class CorruptDataError(ClapError):
