@@ -77,6 +77,11 @@ class TaskEnv:
     def success(self) -> bool:
         return bool(self.task.success(self))
 
+    def holding(self, name: str) -> bool:
+        """Whether the gripper holds the named body (its grasp constraint, made only on finger contact)."""
+        attachment = self.robot.attachment
+        return attachment is not None and attachment.body == self.world.bodies[name]
+
     def on_sim_step(self, callback: Callable[[], None]) -> None:
         """Call `callback` after every physics step (video frames, observations during motion)."""
         self.world.step_callbacks.append(callback)

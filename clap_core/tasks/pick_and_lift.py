@@ -1,4 +1,7 @@
-"""pick_and_lift: grasp the block of the named colour and lift it to the target sphere."""
+"""pick_and_lift: grasp the block of the named colour and lift it to the target sphere.
+
+Success as RLBench's: the object grasped and inside the target region (a sphere of TARGET_TOLERANCE around the
+target), so that an object pushed or thrown there does not count."""
 
 from __future__ import annotations
 
@@ -16,6 +19,13 @@ from .skills import keyframe, pick
 
 BLOCK = 0.045
 UNSEEN = ("teal", "violet", "black")  # L2 colours of this task: never distractors
+TARGET_TOLERANCE = 0.04  # m from the target sphere's centre to the object's
+
+
+def lifted_to(env, name: str, target) -> bool:
+    """The named object is held by the gripper, its centre within TARGET_TOLERANCE of `target`."""
+    pos, _ = env.world.pose(name)
+    return env.holding(name) and float(np.linalg.norm(pos - target)) < TARGET_TOLERANCE
 
 
 @register
@@ -50,8 +60,7 @@ class PickAndLift(Task):
                   "target sphere")
 
     def success(self, env):
-        pos, _ = env.world.pose("block")
-        return float(np.linalg.norm(pos - self.target)) < 0.04
+        return lifted_to(env, "block", self.target)
 
     def expert(self, env):
         pos, quat = env.world.pose("block")

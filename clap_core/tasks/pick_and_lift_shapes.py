@@ -1,5 +1,6 @@
 """pick_and_lift_cylinder / _star / _moon / _toy (L2): pick_and_lift with a red object of a shape the
-training scenes never show, among distractor blocks of pick_and_lift's training colours."""
+training scenes never show (the toy is GemBench's red rubber duck), among distractor blocks of
+pick_and_lift's training colours. Success as pick_and_lift's: held, and at the target."""
 
 from __future__ import annotations
 
@@ -10,19 +11,18 @@ import numpy as np
 
 from ..sim.assets import load_urdf
 from ..sim.assets.objects import block_urdf, marker_urdf
-from ..sim.assets.shapes import GraspableObject, cylinder_object, moon_object, star_object, toy_dog_object
+from ..sim.assets.shapes import GraspableObject, cylinder_object, moon_object, star_object, duck_object
 from ..sim.transforms import matrix_from_quat, quat_from_yaw, top_down_quat, yaw_of
 from ..sim.world import TABLE_HEIGHT
 from .base import LanguagePlan, Task
 from .colors import palette, rgba
-from .pick_and_lift import BLOCK, UNSEEN
+from .pick_and_lift import BLOCK, UNSEEN, lifted_to
 from .registry import register
 from .scene import sample_positions
 from .skills import keyframe, pick
 
 DISTRACTORS = 2
 FOOTPRINT = 0.05  # radius kept free around each object: the largest shape and the open fingers
-TARGET_TOLERANCE = 0.04  # as pick_and_lift: the object's centre within this of the target sphere's
 
 
 class PickAndLiftShape(Task):
@@ -37,8 +37,8 @@ class PickAndLiftShape(Task):
 
     def instructions(self):
         thing = f"{self.param} {self.shape}"
-        return [f"pick up the {thing} and lift it up to the target", f"grasp the {thing} and lift it to the target",
-                f"lift the {thing} up to the sphere", f"take the {thing} and raise it to the target"]
+        return [f"pick up the {thing} and lift it up to the target", f"grasp the {thing} to the target",
+                f"lift the {thing} up to the target", f"take the {thing} and raise it to the sphere"]
 
     def plan(self):
         thing = f"{self.param} {self.shape}"
@@ -63,8 +63,7 @@ class PickAndLiftShape(Task):
         world.add("target", load_urdf(world, marker_urdf(0.03, (0.9, 0.9, 0.9, 0.5)), tuple(self.target), fixed=True))
 
     def success(self, env):
-        pos, _ = env.world.pose("object")
-        return float(np.linalg.norm(pos - self.target)) < TARGET_TOLERANCE
+        return lifted_to(env, "object", self.target)
 
     def expert(self, env):
         world, thing = env.world, f"{self.param} {self.shape}"
@@ -111,7 +110,7 @@ class PickAndLiftMoon(PickAndLiftShape):
 @register
 class PickAndLiftToy(PickAndLiftShape):
     name = "pick_and_lift_toy"
-    shape = "toy"
+    shape = "rubber duck"
 
     def make_object(self):
-        return toy_dog_object(rgba(self.param))
+        return duck_object(rgba(self.param))

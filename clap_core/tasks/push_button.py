@@ -1,4 +1,7 @@
-"""push_button: press the button of the named colour down."""
+"""push_button: press the button of the named colour down.
+
+As RLBench's: the colour is on the button's square base, the cap on top is red in every variation (so red
+is never a base colour), and the base is turned within 45 degrees of facing the robot."""
 
 from __future__ import annotations
 
@@ -18,10 +21,11 @@ PRESSED = -0.6 * BUTTON_TRAVEL  # a cap this far down counts as pressed
 
 
 def add_button(env, name: str, colour: str, position, rng: np.random.Generator) -> int:
-    """A button turned at random, facing the robot within 45 degrees; returns the index of its cap link."""
+    """A button with a `colour` base, turned at random, facing the robot within 45 degrees; returns the index
+    of its cap link."""
     quat = quat_from_yaw(rng.uniform(-np.pi / 4, np.pi / 4))
     body = load_urdf(env.world, button_urdf(rgba(colour)), tuple(position), tuple(quat), fixed=True)
-    env.world.add(name, body, f"{colour} button")
+    env.world.add(name, body, f"button with the {colour} base")
     return link_index(env.world, body, "cap")
 
 
@@ -42,6 +46,10 @@ def press(top, steps: tuple[str, str], objects, subtask: int = 0) -> list[Keyfra
             keyframe(up(top, -BUTTON_TRAVEL), quat, False, push, objects, ignore_collisions=True, subtask=subtask)]
 
 
+def press_steps(colour: str) -> tuple[str, str]:
+    return (f"move above the button with the {colour} base", f"press the button with the {colour} base down")
+
+
 @register
 class PushButton(Task):
     name = "push_button"
@@ -49,12 +57,12 @@ class PushButton(Task):
 
     def instructions(self):
         c = self.param
-        return [f"push the {c} button", f"press the {c} button", f"push down the {c} button",
-                f"press down on the {c} button", f"go and press the {c} button"]
+        # GemBench's four, then paraphrases of this project's
+        return [f"push the {c} button", f"push down the {c} button", f"press the button with the {c} base",
+                f"press the {c} button", f"press down on the button whose base is {c}", f"go and press the {c} button"]
 
     def plan(self):
-        c = self.param
-        return LanguagePlan(((f"move above the {c} button", f"press the {c} button down"),))
+        return LanguagePlan((press_steps(self.param),))
 
     def build(self, env, rng):
         (pos,) = sample_positions(rng, [BUTTON_ROOM])
@@ -65,4 +73,4 @@ class PushButton(Task):
 
     def expert(self, env):
         top = cap_top(env, "button", self.cap)
-        yield from press(top, self.plan().steps, {f"{self.param} button": top})
+        yield from press(top, self.plan().steps, {f"button with the {self.param} base": top})

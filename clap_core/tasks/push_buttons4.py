@@ -1,4 +1,7 @@
-"""push_buttons4: four buttons of different colours; press the named ones, in the named order.
+"""push_buttons4: four buttons with bases of different colours; press the named ones, in the named order.
+
+As GemBench's: +1 navy then teal, +2 green, yellow, rose, +3 maroon, blue, orange, magenta; the colour is on
+each button's base (push_button's buttons), and the buttons not named have bases of other colours.
 
 Long-horizon: one sub-task per named button. The order of presses is physical state over time, so the
 scene watches the caps after every physics step and notes when each first goes down; success then asks
@@ -9,34 +12,36 @@ from __future__ import annotations
 
 from .base import LanguagePlan, Task
 from .colors import in_words, palette
-from .push_button import BUTTON_ROOM, add_button, cap_top, is_pressed, press
+from .push_button import BUTTON_ROOM, add_button, cap_top, is_pressed, press, press_steps
 from .registry import register
 from .scene import sample_positions
 from .skills import keyframe, up
 
 BUTTONS = 4
 RISE = 0.05  # straight up off a pressed cap before moving on: the fingers start in contact with it
-HARD_TO_SEE = ("black",)  # a black cap on the dark base
+NOT_DISTRACTORS = ("red", "black")  # a red base melts into the red cap, a black one into the shadows
 
 
 @register
 class PushButtons4(Task):
     name = "push_buttons4"
-    variations = {1: ("maroon", "navy"), 2: ("navy", "yellow", "maroon"), 3: ("yellow", "maroon", "navy", "lime")}
+    variations = {1: ("navy", "teal"), 2: ("green", "yellow", "rose"), 3: ("maroon", "blue", "orange", "magenta")}
 
     def instructions(self):
         order = self.param
-        then = ", then ".join(f"the {c} button" for c in order)
-        return [f"push {then}",
+        first, rest = order[0], order[1:]
+        # GemBench's three, then paraphrases of this project's
+        return [", then ".join(f"push the {c} button" for c in order),
+                ", then ".join(f"press the {c} button" for c in order),
+                f"push down the button with the {first} base, " + ", ".join(f"then the {c} one" for c in rest),
                 f"press the buttons in this order: {', '.join(order)}",
-                f"press the {in_words(order)} buttons one after the other, in that order",
-                f"first push the {order[0]} button, and after it " + ", then ".join(f"the {c} one" for c in order[1:])]
+                f"press the {in_words(order)} buttons one after the other, in that order"]
 
     def plan(self):
-        return LanguagePlan(tuple((f"move above the {c} button", f"press the {c} button down") for c in self.param))
+        return LanguagePlan(tuple(press_steps(c) for c in self.param))
 
     def build(self, env, rng):
-        others = rng.choice(palette({*self.param, *HARD_TO_SEE}), size=BUTTONS - len(self.param), replace=False)
+        others = rng.choice(palette({*self.param, *NOT_DISTRACTORS}), size=BUTTONS - len(self.param), replace=False)
         colours = [*self.param, *others]
         self.caps = {c: add_button(env, f"{c}_button", c, pos, rng)
                      for c, pos in zip(colours, sample_positions(rng, [BUTTON_ROOM] * BUTTONS))}
@@ -56,7 +61,7 @@ class PushButtons4(Task):
     def expert(self, env):
         for subtask, (colour, steps) in enumerate(zip(self.param, self.plan().subtasks)):
             top = cap_top(env, f"{colour}_button", self.caps[colour])
-            objects = {f"{colour} button": top}
+            objects = {f"button with the {colour} base": top}
             yield from press(top, steps, objects, subtask)
             if subtask + 1 < len(self.param):
                 gripper, quat = env.robot.grasp_pose()

@@ -1,5 +1,8 @@
-"""put_items_in_drawer (L4): open the named drawer, then put three grocery items into it in the named order.
+"""put_items_in_drawer (L4): open the named drawer, then put three items into it in the named order.
 
+As GemBench's: the items are a block, a cylinder and a crescent moon; +0 bottom drawer, block, cylinder, moon;
++2 top drawer, block, cylinder, moon; +4 middle drawer, block, moon, cylinder. GemBench names no colours;
+the items here have one each (ITEM_COLOURS), the same in every variation.
 Long-horizon: the first sub-task opens the drawer (open_drawer's reach-grasp-pull, then letting go of the
 handle); each further one picks an item from the table and puts it into the drawer, side by side with the
 items before it. The chest is the training one made wider and deeper, with stiffer slides
@@ -12,10 +15,11 @@ import numpy as np
 
 from ..sim.assets import load_urdf
 from ..sim.assets.cabinet import LARGE_CHEST_OF_DRAWERS, Cabinet
-from ..sim.assets.groceries import GROCERIES
+from ..sim.assets.shapes import GraspableObject, block_object, cylinder_object, moon_object
 from ..sim.robot import BASE_POSITION, TOP_DOWN
 from ..sim.transforms import gripper_quat, matrix_from_quat, quat_from_yaw, rot_z
 from .base import LanguagePlan
+from .colors import rgba
 from .open_drawer import OPEN, PRE_GRASP, OpenDrawer, handle_approach, pull_open, pull_open_steps
 from .registry import register
 from .scene import sample_positions
@@ -24,8 +28,11 @@ from .skills import keyframe, pick, up
 PULL_LENGTH = 0.22  # m the drawer is pulled out, of its 0.24 m travel
 SLOTS = (-0.11, 0.0, 0.11)  # m across the drawer from its middle, one per item in order
 # m behind the drawer front's outer face where items go down: the hand (3.2 cm thick that way) clear of the
-# front, the longest item (8.5 cm) inside it, the wrist (10 cm around the hand's axis) clear of the handles above
+# front, the largest item (the 8 cm moon) inside it, the wrist (10 cm around the hand's axis) clear of the
+# handles above
 SLOT_BEHIND_FRONT = 0.065
+ITEM_COLOURS = {"block": "blue", "cylinder": "yellow", "moon": "red"}
+MAKERS = {"block": block_object, "cylinder": cylinder_object, "moon": moon_object}
 LIFT = (0.15, 0.30)  # m an item is lifted, at least and at most
 RETREAT_OUT = 0.12  # m the open hand backs out from above an item let go: the wrist beyond the drawer's front
 CLEARANCE = 0.04  # m an item is carried above the drawer front's top before it goes down, and the hand backs off
@@ -48,10 +55,10 @@ def top_down(closing, position) -> np.ndarray:
 @register
 class PutItemsInDrawer(OpenDrawer):
     name = "put_items_in_drawer"
-    # (drawer, items in order): boxes, which stand steady in the fingers while the wrist turns
-    variations = {0: ("bottom", ("chocolate jello box", "spam can", "strawberry jello box")),
-                  2: ("top", ("strawberry jello box", "chocolate jello box", "spam can")),
-                  4: ("middle", ("spam can", "strawberry jello box", "chocolate jello box"))}
+    # (drawer, items in order), GemBench's
+    variations = {0: ("bottom", ("block", "cylinder", "moon")),
+                  2: ("top", ("block", "cylinder", "moon")),
+                  4: ("middle", ("block", "moon", "cylinder"))}
     cabinet_spec = LARGE_CHEST_OF_DRAWERS
     # The chest stands to one side, facing the robot's base give or take 5 degrees; the items stand on the
     # other side, where the drawer does not slide out. From the robot's base to the middle of the chest's front,
@@ -68,9 +75,16 @@ class PutItemsInDrawer(OpenDrawer):
     def items(self) -> tuple[str, ...]:
         return self.param[1]
 
+    def item_object(self, item: str) -> GraspableObject:
+        return MAKERS[item](rgba(ITEM_COLOURS[item]))
+
     def instructions(self):
         d, (a, b, c) = self.param
-        return [f"open the {d} drawer and put the {a}, the {b} and the {c} in it, in that order",
+        # GemBench's first three, then paraphrases of this project's
+        return [f"put the {a} in the {d} drawer, then the {b} and then the {c}",
+                f"put the {a} away in the {d} drawer, then put the {b} and then put the {c}",
+                f"open the {d} drawer and place the {a} inside of it, then place the {b} inside and finally the {c}",
+                f"open the {d} drawer and put the {a}, the {b} and the {c} in it, in that order",
                 f"pull the {d} drawer open, then put in the {a}, then the {b}, then the {c}",
                 f"open the {d} drawer and place the {a}, the {b} and then the {c} inside",
                 f"put the {a}, the {b} and the {c} into the {d} drawer one after the other, after opening it"]
@@ -90,19 +104,18 @@ class PutItemsInDrawer(OpenDrawer):
         bearing = rng.choice((-1, 1)) * rng.uniform(*self.cabinet_bearing)
         xy = np.asarray(BASE_POSITION[:2]) + distance * np.array([np.cos(bearing), np.sin(bearing)])
         self.cabinet = Cabinet(env.world, self.cabinet_spec, xy, bearing + rng.uniform(*self.cabinet_turn))
-        items = [GROCERIES[name] for name in self.items]
-        spots = sample_positions(rng, [g.footprint_radius for g in items], region=ITEM_REGION, margin=ITEM_MARGIN,
-                                 taken=self.cabinet.keep_out_discs(KEEP_CLEAR, ARM_ROOM))
-        for item, spot in zip(items, spots):
+        self.objects = {name: self.item_object(name) for name in self.items}
+        spots = sample_positions(rng, [o.footprint for o in self.objects.values()], region=ITEM_REGION,
+                                 margin=ITEM_MARGIN, taken=self.cabinet.keep_out_discs(KEEP_CLEAR, ARM_ROOM))
+        for (name, item), spot in zip(self.objects.items(), spots):
             quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
-            env.world.add(item.name, load_urdf(env.world, item.urdf(), tuple(spot + [0, 0, item.half_extents[2]]),
-                                               tuple(quat)))
+            env.world.add(name, load_urdf(env.world, item.urdf, tuple(spot + [0, 0, item.rest_height]), tuple(quat)),
+                          f"{ITEM_COLOURS[name]} {name}")
 
     def success(self, env):
         """The drawer is open and every item lies in it, let go."""
-        held = env.robot.attachment.body if env.robot.attachment is not None else None
         return self.cabinet.opening(self.drawer) > OPEN and all(
-            self.cabinet.drawer_contains(self.drawer, env.world.pose(name)[0]) and env.world.bodies[name] != held
+            self.cabinet.drawer_contains(self.drawer, env.world.pose(name)[0]) and not env.holding(name)
             for name in self.items)
 
     def expert(self, env):
@@ -131,12 +144,13 @@ class PutItemsInDrawer(OpenDrawer):
             return up(cabinet.drawer_to_world(drawer, [SLOT_BEHIND_FRONT, slot, floor]), DROP + held_height)
 
         for subtask, (name, slot) in enumerate(zip(self.items, SLOTS), start=1):
-            item = GROCERIES[name]
+            item = self.objects[name]
             pos, item_quat = world.pose(name)
             objects = {**objects, name: pos, f"{self.drawer_name} drawer": origin}
-            closing = matrix_from_quat(item_quat)[:, 0]  # across the box's thin side
-            bottom, top = pos[2] - item.half_extents[2], pos[2] + item.half_extents[2]
-            grasp = np.array([pos[0], pos[1], top - min(0.025, item.half_extents[2])])
+            item_rot = matrix_from_quat(item_quat)
+            closing = item_rot @ [np.cos(item.closing_angle), np.sin(item.closing_angle), 0.0]
+            bottom = pos[2] - item.rest_height
+            grasp = pos + item_rot @ np.asarray(item.grasp_point)
             # lifted about as high as it is carried over the drawer (as far as the arm reaches straight up): the
             # arm then swings it across above the drawer's walls
             carried = release_position(slot, grasp[2] - bottom)[2] + above
@@ -144,7 +158,7 @@ class PutItemsInDrawer(OpenDrawer):
             yield from pick(grasp, top_down(closing, grasp), (reach, take, lift), objects,
                             lift=float(np.clip(carried - grasp[2], *LIFT)), subtask=subtask)
             # how high above its bottom the hand holds the item, read once it is lifted
-            held_height = env.robot.grasp_pose()[0][2] - (world.pose(name)[0][2] - item.half_extents[2])
+            held_height = env.robot.grasp_pose()[0][2] - (world.pose(name)[0][2] - item.rest_height)
             place_quat = top_down(across, release_position(slot, held_height))
             yield keyframe(up(release_position(slot, held_height), above), place_quat, False, carry, objects,
                            subtask=subtask)

@@ -1,13 +1,13 @@
 """tower4: stack blocks of the named colours on the target square, bottom to top in the named order.
 
-Long-horizon: one sub-task per block, each the pick-and-place of stack_blocks; a distractor block or two
-of other colours stand around.
+As GemBench's: +1 orange, gray, lime, rose and +3 white, teal, blue, bottom to top, on the green marker; the
+table holds the target blocks only. Long-horizon: one sub-task per block, each the pick-and-place of
+stack_blocks.
 """
 
 from __future__ import annotations
 
 from .base import LanguagePlan, Task
-from .colors import in_words, palette
 from .registry import register
 from .scene import sample_positions
 from .stack_blocks import (BLOCK_ROOM, TARGET_COLOUR, TARGET_ROOM, add_blocks, add_target, stack_block,
@@ -18,14 +18,17 @@ from .stack_blocks import (BLOCK_ROOM, TARGET_COLOUR, TARGET_ROOM, add_blocks, a
 class Tower4(Task):
     name = "tower4"
     # bottom to top; never the target square's colour
-    variations = {1: ("red", "blue", "yellow", "cyan"), 3: ("yellow", "red", "blue")}
+    variations = {1: ("orange", "gray", "lime", "rose"), 3: ("white", "teal", "blue")}
 
     def instructions(self):
         order = self.param
+        stacked = ", then ".join(f"stack the {c} block on top of the {below} one" for below, c in zip(order, order[1:]))
         on_top = ", then ".join(f"the {c} block" for c in order[1:])
-        return [f"stack the {in_words(order)} blocks on the target in that order",
+        # GemBench's first and last (reworded as one sentence), then paraphrases of this project's
+        return [f"first place the {order[0]} block, then {stacked}",
+                f"place the {', '.join(order)} cubes on top of each other",
+                f"pick the {order[0]} cube and put it on the {TARGET_COLOUR} marker, then {stacked}",
                 f"build a tower on the target: the {order[0]} block at the bottom, then {on_top}",
-                f"put the {order[0]} block on the {TARGET_COLOUR} square and stack {on_top} on it",
                 f"stack the blocks on the target from the bottom up: {', '.join(order)}"]
 
     def _steps(self, level: int) -> tuple[str, ...]:
@@ -36,13 +39,10 @@ class Tower4(Task):
         return LanguagePlan(tuple(self._steps(level) for level in range(len(self.param))))
 
     def build(self, env, rng):
-        n_distractors = int(rng.integers(1, 3))
-        distractors = rng.choice(palette({*self.param, TARGET_COLOUR}), size=n_distractors, replace=False)
-        target_xy, *spots = sample_positions(rng, [TARGET_ROOM] + [BLOCK_ROOM] * (len(self.param) + n_distractors))
+        target_xy, *spots = sample_positions(rng, [TARGET_ROOM] + [BLOCK_ROOM] * len(self.param))
         add_target(env.world, target_xy, rng)
         self.blocks = [f"{c}_block" for c in self.param]
-        names = self.blocks + [f"distractor{i}" for i in range(n_distractors)]
-        add_blocks(env.world, names, [*self.param, *distractors], spots, rng)
+        add_blocks(env.world, self.blocks, self.param, spots, rng)
 
     def success(self, env):
         """The named blocks, let go, stand on the target square at the levels of their place in the order."""

@@ -10,7 +10,7 @@ import pytest
 from clap_core.sim.assets import load_urdf
 from clap_core.sim.assets.lamp import BULB_LIT, BULB_OFF
 from clap_core.sim.assets.shapes import (CrescentGeometry, convex_parts, cross2d, cylinder_object, moon_object,
-                                         polygon_area_centroid, star_object, star_outline, toy_dog_object)
+                                         polygon_area_centroid, star_object, star_outline, duck_object)
 from clap_core.sim.assets.urdf import Link, Shape, urdf_text
 from clap_core.sim.world import TABLE_HEIGHT, World
 from clap_core.tasks.env import TaskEnv
@@ -20,7 +20,7 @@ RED = (1.0, 0.0, 0.0, 1.0)
 
 
 def test_grasped_parts_fit_the_gripper():
-    for make in (cylinder_object, star_object, moon_object, toy_dog_object):
+    for make in (cylinder_object, star_object, moon_object, duck_object):
         assert make(RED).grasp_width < 0.07, make.__name__
 
 

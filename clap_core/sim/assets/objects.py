@@ -26,10 +26,14 @@ def flat_target_urdf(size: tuple[float, float], rgba: Rgba) -> str:
 BUTTON_TRAVEL = 0.012
 
 
-def button_urdf(cap_rgba: Rgba, base_size: float = 0.07, cap_radius: float = 0.022) -> str:
-    """A push button: a square base (link `base`) and a round cap (link `cap`) on a prismatic joint that
-    travels BUTTON_TRAVEL down; joint friction keeps it where it was pushed."""
-    base = Link("base", [Shape("box", (base_size, base_size, 0.03), xyz=(0, 0, 0.015), rgba=(0.2, 0.2, 0.2, 1))], 0.5)
-    cap = Link("cap", [Shape("cylinder", (cap_radius, 0.02), xyz=(0, 0, 0.0), rgba=cap_rgba)], 0.02)
+CAP_RGBA: Rgba = (0.85, 0.1, 0.1, 1.0)  # RLBench's button top is red whatever the variation's colour
+
+
+def button_urdf(base_rgba: Rgba, base_size: float = 0.07, cap_radius: float = 0.022) -> str:
+    """A push button as RLBench's: a square base of the variation's colour (link `base`) and a red round cap
+    (link `cap`) on a prismatic joint that travels BUTTON_TRAVEL down; joint friction keeps it where it was
+    pushed."""
+    base = Link("base", [Shape("box", (base_size, base_size, 0.03), xyz=(0, 0, 0.015), rgba=base_rgba)], 0.5)
+    cap = Link("cap", [Shape("cylinder", (cap_radius, 0.02), xyz=(0, 0, 0.0), rgba=CAP_RGBA)], 0.02)
     joint = Joint("press", "prismatic", "base", "cap", xyz=(0, 0, 0.035), axis=(0, 0, 1), lower=-BUTTON_TRAVEL, upper=0.0)
     return urdf_text("button", [base, cap], [joint])

@@ -1,4 +1,5 @@
-"""Rigid objects of shapes the training scenes never show: a cylinder, a star, a crescent moon and a toy dog.
+"""Rigid objects of shapes the training scenes never show: a cylinder, a star, a crescent moon and a rubber duck
+(and a block, so that put_items_in_drawer takes all its items alike).
 
 The star and the moon are flat outlines extruded into OBJ meshes written by the project. PyBullet collides
 with a mesh through the convex hull of each object in the file, which would fill the star's notches and
@@ -19,7 +20,7 @@ from itertools import combinations
 
 import numpy as np
 
-from .objects import cylinder_urdf
+from .objects import block_urdf, cylinder_urdf
 from .urdf import Link, Rgba, Shape, urdf_text, write_cached
 
 DARK: Rgba = (0.05, 0.05, 0.05, 1.0)
@@ -36,6 +37,7 @@ class GraspableObject:
     grasp_point: tuple[float, float, float]
     closing_angle: float
     grasp_width: float
+    footprint: float  # radius around the body frame that the object covers on the table, whatever its yaw
 
 
 # ----------------------------------------------------------------------- outlines and meshes
@@ -201,9 +203,19 @@ def extruded_urdf(name: str, outline: np.ndarray, thickness: float, rgba: Rgba, 
 
 
 # ----------------------------------------------------------------------- the objects
+def block_object(rgba: Rgba, side: float = 0.045) -> GraspableObject:
+    """A cube, taken across two faces at its middle."""
+    return GraspableObject(block_urdf((side,) * 3, rgba), side / 2, (0.0, 0.0, 0.0), 0.0, side, side / np.sqrt(2))
+
+
 def cylinder_object(rgba: Rgba, radius: float = 0.022, height: float = 0.05) -> GraspableObject:
     """An upright cylinder, taken round its middle (any closing direction)."""
-    return GraspableObject(cylinder_urdf(radius, height, rgba), height / 2, (0.0, 0.0, 0.0), 0.0, 2 * radius)
+    return GraspableObject(cylinder_urdf(radius, height, rgba), height / 2, (0.0, 0.0, 0.0), 0.0, 2 * radius, radius)
+
+
+def _reach(outline: np.ndarray) -> float:
+    """How far the outline reaches from its area centroid, the extruded body's frame."""
+    return float(np.max(np.linalg.norm(outline - polygon_area_centroid(outline)[1], axis=1)))
 
 
 def star_object(rgba: Rgba, thickness: float = 0.03) -> GraspableObject:
@@ -212,7 +224,7 @@ def star_object(rgba: Rgba, thickness: float = 0.03) -> GraspableObject:
     outline = star_outline()
     width = np.ptp(outline[:, 1])  # at most this: the fingers meet the notch's edges a little inside it
     return GraspableObject(extruded_urdf("star", outline, thickness, rgba), thickness / 2, (0.0, 0.0, 0.0),
-                           np.pi / 2, float(width))
+                           np.pi / 2, float(width), _reach(outline))
 
 
 def moon_object(rgba: Rgba, thickness: float = 0.03,
@@ -222,7 +234,7 @@ def moon_object(rgba: Rgba, thickness: float = 0.03,
     _, centroid = polygon_area_centroid(outline)
     middle, width = geometry.middle()
     return GraspableObject(extruded_urdf("moon", outline, thickness, rgba), thickness / 2,
-                           (middle - float(centroid[0]), 0.0, 0.0), 0.0, width)
+                           (middle - float(centroid[0]), 0.0, 0.0), 0.0, width, _reach(outline))
 
 
 def centred(shapes: list[Shape]) -> tuple[list[Shape], np.ndarray]:
@@ -234,22 +246,27 @@ def centred(shapes: list[Shape]) -> tuple[list[Shape], np.ndarray]:
     return [replace(s, xyz=tuple(float(v) for v in np.asarray(s.xyz) - centre)) for s in shapes], centre
 
 
-def toy_dog_object(rgba: Rgba, mass: float = 0.08) -> GraspableObject:
-    """A toy dog standing on four legs, facing +x: taken across its back, behind the head."""
-    body_z, body = 0.038, (0.065, 0.028, 0.026)
-    leg = (0.006, 0.025)  # radius, length
+BEAK: Rgba = (1.0, 0.55, 0.0, 1.0)
+
+
+def duck_object(rgba: Rgba, mass: float = 0.06) -> GraspableObject:
+    """A rubber duck facing +x: a round body on a flat bottom, a head over its front with an orange beak, a
+    raised tail. Taken across the body behind the head, high enough that the palm passes over the head."""
+    body_r, head_r = 0.025, 0.015
+    head = (0.018, 0.0, 0.057)
     shapes = [
-        Shape("box", body, xyz=(0.0, 0.0, body_z), rgba=rgba),
-        *(Shape("cylinder", leg, xyz=(x, y, leg[1] / 2), rgba=rgba) for x in (-0.022, 0.022) for y in (-0.008, 0.008)),
-        Shape("box", (0.026, 0.026, 0.024), xyz=(0.040, 0.0, 0.060), rgba=rgba),  # head
-        Shape("box", (0.014, 0.016, 0.012), xyz=(0.058, 0.0, 0.054), rgba=rgba),  # snout
-        *(Shape("box", (0.008, 0.006, 0.012), xyz=(0.034, y, 0.076), rgba=rgba) for y in (-0.009, 0.009)),  # ears
-        Shape("cylinder", (0.004, 0.024), xyz=(-0.038, 0.0, 0.052), rpy=(0.0, -0.6, 0.0), rgba=rgba),  # tail
-        # painted details: no collision
-        *(Shape("sphere", (0.003,), xyz=(0.053, y, 0.064), rgba=DARK, collide=False) for y in (-0.007, 0.007)),
-        Shape("sphere", (0.003,), xyz=(0.065, 0.0, 0.056), rgba=DARK, collide=False),  # nose
+        Shape("sphere", (body_r,), xyz=(0.0, 0.0, body_r), rgba=rgba),
+        Shape("cylinder", (0.018, 0.006), xyz=(0.0, 0.0, 0.003), rgba=rgba),  # flat bottom: it does not roll
+        Shape("sphere", (0.011,), xyz=(-0.024, 0.0, 0.036), rgba=rgba),  # tail
+        Shape("sphere", (head_r,), xyz=head, rgba=rgba),
+        Shape("box", (0.016, 0.014, 0.005), xyz=(head[0] + 0.018, 0.0, head[2] - 0.004), rgba=BEAK),
+        *(Shape("sphere", (0.0028,), xyz=(head[0] + 0.011, y, head[2] + 0.006), rgba=DARK, collide=False)
+          for y in (-0.0085, 0.0085)),  # painted eyes
     ]
     shapes, centre = centred(shapes)
-    grasp = np.array([-0.01, 0.0, body_z]) - centre  # behind the head, so the palm clears the ears
-    return GraspableObject(urdf_text("toy", [Link("base", shapes, mass)]), float(centre[2]),
-                           tuple(float(v) for v in grasp), np.pi / 2, body[1])
+    grasp_z = body_r + 0.006
+    grasp = np.array([-0.008, 0.0, grasp_z]) - centre
+    width = 2 * np.sqrt(body_r ** 2 - (grasp_z - body_r) ** 2)
+    lo = np.min([np.asarray(s.xyz) - s.half_extents() for s in shapes], axis=0)
+    return GraspableObject(urdf_text("duck", [Link("base", shapes, mass)]), float(centre[2]),
+                           tuple(float(v) for v in grasp), np.pi / 2, float(width), float(np.hypot(*lo[:2])))
