@@ -4,6 +4,7 @@ object, its 3D position and its pixel in each view (the planner learns to name a
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Iterable
 
 import torch
 
@@ -15,11 +16,16 @@ from .view_cache import ViewCache, records_key
 
 
 class ObjectPositionDataset(torch.utils.data.Dataset):
-    """cache: a folder for a `ViewCache` of the rendered views (None: render every sample on the fly)."""
+    """cache: a folder for a `ViewCache` of the rendered views (None: render every sample on the fly).
+    files: only these scene files (paths as in the index); None: all."""
 
-    def __init__(self, root: Path | str, geometry: ViewGeometry | None = None, cache: Path | str | None = None):
+    def __init__(self, root: Path | str, geometry: ViewGeometry | None = None, cache: Path | str | None = None,
+                 files: Iterable[str] | None = None):
         self.dataset, self.geometry = Dataset(root), geometry or ViewGeometry()
         self.rows = self.dataset.index("object_scenes")
+        if files is not None:
+            chosen = set(files)
+            self.rows = [row for row in self.rows if row["file"] in chosen]
         self.scenes = [read_object_scene(self.dataset.root / row["file"], with_observation=False) for row in self.rows]
         self.cache = None if cache is None else ViewCache(cache, {
             "samples": "object_positions", "geometry": config_dict(self.geometry),

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Iterable
 
 import numpy as np
 import torch
@@ -45,6 +46,7 @@ class TrajectoryConfig:
     # None: new noise and augmentation in every epoch. K: a fixed pool of K draws per sample, epoch e
     # reuses draw e % K - what lets the views be cached (a sample without noise or augmentation has one).
     draws_per_sample: int | None = None
+    zoom_views: bool = True  # False: no zoomed views (the planner reads only the full scene): half the rendering
 
     def __post_init__(self):
         if self.draws_per_sample is not None and self.draws_per_sample < 1:
@@ -64,13 +66,18 @@ class _Ref:
 
 class TrajectoryDataset(torch.utils.data.Dataset):
     """cache: a folder for a `ViewCache` of the rendered views (None: render every sample on the fly);
-    with noise or augmentation it needs `config.draws_per_sample`."""
+    with noise or augmentation it needs `config.draws_per_sample`. files: only these episode files (paths
+    as in the index, e.g. from `split.split_episode_files`); None: all."""
 
-    def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig(), cache: Path | str | None = None):
+    def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig(), cache: Path | str | None = None,
+                 files: Iterable[str] | None = None):
         self.dataset, self.config, self.epoch = Dataset(root), config, 0
         self.refs: list[_Ref] = []
         self.episodes: dict[str, Episode] = {}
         rows = self.dataset.index()
+        if files is not None:
+            chosen = set(files)
+            rows = [row for row in rows if row["file"] in chosen]
         for row in rows:
             # metadata only (keyframes, plan: small), kept for every episode; observations are read one by one
             episode = self.episodes[row["file"]] = read_episode(self.dataset.root / row["file"], with_observations=False)
@@ -126,7 +133,8 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         zoomed_keypoint = crop.apply(keypoint_t)
         previous = episode.keyframes[ref.action - 1].step if ref.action > 0 else INITIAL_STEP
         sample = {f"views_{n}": getattr(observed["views"], n) for n in VIEW_FIELDS}
-        sample |= {f"zoom_{n}": getattr(observed["zoom"], n) for n in VIEW_FIELDS}
+        if cfg.zoom_views:
+            sample |= {f"zoom_{n}": getattr(observed["zoom"], n) for n in VIEW_FIELDS}
         sample |= {
             "action": torch.as_tensor(action.to_array(), dtype=torch.float32),
             "keypoint": keypoint_t,
@@ -157,10 +165,12 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         points, gripper_pose = cloud.points, obs["gripper_pose"]
         if transform is not None:
             points, gripper_pose = transform.apply(points), transform.apply_pose(gripper_pose)
-        return {"views": render_views(points, cloud.colors, geometry),
-                "zoom": crop.render(points, cloud.colors, geometry),
-                "gripper_pose": torch.as_tensor(gripper_pose, dtype=torch.float32),
-                "gripper_open": torch.as_tensor(bool(obs["gripper_open"]))}
+        observed = {"views": render_views(points, cloud.colors, geometry),
+                    "gripper_pose": torch.as_tensor(gripper_pose, dtype=torch.float32),
+                    "gripper_open": torch.as_tensor(bool(obs["gripper_open"]))}
+        if self.config.zoom_views:
+            observed["zoom"] = crop.render(points, cloud.colors, geometry)
+        return observed
 
 
 def collate_trajectories(batch: list[dict]) -> dict:

@@ -90,3 +90,14 @@ def test_dataset_pickles_for_spawned_dataloader_workers(root):
     ds = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY))
     clone = pickle.loads(pickle.dumps(ds))
     torch.testing.assert_close(clone[1]["zoom_rgb"], ds[1]["zoom_rgb"])
+
+
+def test_without_zoomed_views_and_filtered_by_file(root):
+    full = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY))
+    scene_only = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY, zoom_views=False),
+                                   files=[r["file"] for r in Dataset(root).index()])
+    a, b = full[1], scene_only[1]
+    assert not any(k.startswith("zoom_") and k in ("zoom_rgb", "zoom_xyz", "zoom_depth", "zoom_mask") for k in b)
+    torch.testing.assert_close(a["views_rgb"], b["views_rgb"])
+    torch.testing.assert_close(a["keypoint_pixels"], b["keypoint_pixels"])
+    assert len(TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY), files=[])) == 0
