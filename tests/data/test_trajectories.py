@@ -97,7 +97,7 @@ def test_without_zoomed_views_and_filtered_by_file(root):
     scene_only = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY, zoom_views=False),
                                    files=[r["file"] for r in Dataset(root).index()])
     a, b = full[1], scene_only[1]
-    assert not any(k.startswith("zoom_") and k in ("zoom_rgb", "zoom_xyz", "zoom_depth", "zoom_mask") for k in b)
+    assert not {"zoom_rgb", "zoom_xyz", "zoom_depth", "zoom_mask"} & set(b) and "zoom_rgb" in a
     torch.testing.assert_close(a["views_rgb"], b["views_rgb"])
     torch.testing.assert_close(a["keypoint_pixels"], b["keypoint_pixels"])
     assert len(TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY), files=[])) == 0
