@@ -1,0 +1,177 @@
+"""What every training run shares: the optimiser settings (the `optim:` section of a training YAML) and the
+resolution of a job config from a preset, a user's YAML file and command-line overrides."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from ..errors import ClapError, UsageError
+
+C = TypeVar("C")
+
+PRESETS_DIR = Path(__file__).resolve().parents[2] / "examples" / "configs"
+OPTIMIZERS = ("adamw", "lamb")
+DEVICES = ("auto", "cpu", "cuda")
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimConfig:
+    """Batch size is per device: `accelerate launch` on N GPUs trains with N x batch_size x grad_accum samples
+    per optimiser step."""
+
+    lr: float = 3e-4
+    batch_size: int = 8
+    grad_accum: int = 1
+    steps: int | None = None  # optimiser steps; None: `epochs` passes over the training data
+    epochs: float | None = 1.0
+    warmup_steps: int = 0  # linear warm-up, then cosine decay to lr * min_lr_ratio
+    min_lr_ratio: float = 0.01
+    weight_decay: float = 0.0
+    clip_grad: float | None = 1.0  # max gradient norm; None: no clipping
+    optimizer: str = "adamw"  # adamw | lamb (timm's LAMB, as RVT-2)
+    val_every: int = 0  # optimiser steps between validations; 0: only at the end
+    log_every: int = 10
+    save_every: int = 0  # optimiser steps between checkpoints; 0: only at the end
+    seed: int = 0
+    device: str = "auto"  # auto | cpu | cuda
+    num_workers: int = 0  # DataLoader worker processes
+
+    def __post_init__(self):
+        problems = []
+        if not self.lr > 0:
+            problems.append(f"lr must be positive, got {self.lr}")
+        for name in ("batch_size", "grad_accum", "log_every"):
+            if getattr(self, name) < 1:
+                problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("warmup_steps", "val_every", "save_every", "num_workers", "seed"):
+            if getattr(self, name) < 0:
+                problems.append(f"{name} must not be negative, got {getattr(self, name)}")
+        if self.steps is None and self.epochs is None:
+            problems.append("set steps or epochs")
+        if self.steps is not None and self.steps < 1:
+            problems.append(f"steps must be at least 1, got {self.steps}")
+        if self.steps is None and self.epochs is not None and not self.epochs > 0:
+            problems.append(f"epochs must be positive, got {self.epochs}")
+        if not 0 <= self.min_lr_ratio <= 1:
+            problems.append(f"min_lr_ratio must lie in [0, 1], got {self.min_lr_ratio}")
+        if self.clip_grad is not None and not self.clip_grad > 0:
+            problems.append(f"clip_grad must be positive or null, got {self.clip_grad}")
+        if self.optimizer not in OPTIMIZERS:
+            problems.append(f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.device not in DEVICES:
+            problems.append(f"device must be one of {', '.join(DEVICES)}, got {self.device!r}")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+
+
+def read_yaml(path: Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"config file {path} does not exist")
+    try:
+        loaded = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise UsageError(f"config file {path} is not valid YAML: {e}") from None
+    if not isinstance(loaded, dict):
+        raise UsageError(f"config file {path} must hold a mapping of field names to values")
+    return loaded
+
+
+def preset_path(kind: str, preset: str) -> Path:
+    """examples/configs/<kind>-<preset>.yaml, e.g. planner-cpu.yaml."""
+    path = PRESETS_DIR / f"{kind}-{preset}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem.removeprefix(f"{kind}-") for p in PRESETS_DIR.glob(f"{kind}-*.yaml"))
+        raise UsageError(f"unknown {kind} preset {preset!r}; available: {', '.join(known) or 'none found in ' + str(PRESETS_DIR)}")
+    return path
+
+
+def _build(cls: type[C], values: dict[str, Any], where: str) -> C:
+    """A dataclass from a mapping, nested dataclass fields from nested mappings; unknown keys are an error."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise UsageError(f"unknown config field(s) {', '.join(unknown)} in {where}; known: {', '.join(sorted(fields))}")
+    kwargs = {}
+    for name, value in values.items():
+        nested_cls = _dataclass_type(cls, name)
+        if nested_cls is not None and isinstance(value, dict):
+            value = _build(nested_cls, value, f"{where}.{name}")
+        kwargs[name] = value
+    try:
+        return cls(**kwargs)
+    except (TypeError, ValueError) as e:
+        raise UsageError(f"bad {where} value: {e}") from None
+
+
+def _dataclass_type(cls, name: str):
+    """The dataclass type of field `name` of `cls`, if it is one (resolving string annotations)."""
+    import typing
+    hint = typing.get_type_hints(cls).get(name)
+    for candidate in (hint, *typing.get_args(hint)):
+        if dataclasses.is_dataclass(candidate):
+            return candidate
+    return None
+
+
+def _merge(base: dict, update: dict) -> dict:
+    out = dict(base)
+    for key, value in update.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def resolve_job_config(cls: type[C], kind: str, preset: str | None = "cpu", config: Path | None = None,
+                       overrides: dict[str, Any] | None = None, optim_overrides: dict[str, Any] | None = None) -> C:
+    """Defaults, then the preset's YAML, then the user's YAML, then every override that is not None (the
+    command line); `optim:` sections and `optim_overrides` go to the nested OptimConfig."""
+    values: dict[str, Any] = {}
+    if preset is not None:
+        values = _merge(values, read_yaml(preset_path(kind, preset)))
+    if config is not None:
+        values = _merge(values, read_yaml(config))
+    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None})
+    optim = {k: v for k, v in (optim_overrides or {}).items() if v is not None}
+    if "steps" in optim:  # an explicit step count replaces the preset's epochs, and the other way round
+        optim.setdefault("epochs", None)
+    elif "epochs" in optim:
+        optim["steps"] = None
+    if optim:
+        values["optim"] = _merge(values.get("optim", {}), optim)
+    return _build(cls, values, f"{kind} config")
+
+
+def to_plain(config) -> dict:
+    """JSON-ready dict of a (nested) config dataclass: tuples become lists, paths strings."""
+    def plain(v):
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        if isinstance(v, Path):
+            return str(v)
+        return v
+    return plain(dataclasses.asdict(config))
+
+
+def from_plain(cls: type[C], values: dict) -> C:
+    """Inverse of `to_plain` (lists back to tuples where the field's default is a tuple)."""
+    def fix(klass, vals):
+        out = {}
+        for f in dataclasses.fields(klass):
+            if f.name not in vals:
+                continue
+            v = vals[f.name]
+            nested = _dataclass_type(klass, f.name)
+            if nested is not None and isinstance(v, dict):
+                v = nested(**fix(nested, v))
+            elif isinstance(v, list):
+                v = tuple(tuple(x) if isinstance(x, list) else x for x in v)
+            out[f.name] = v
+        return out
+    return cls(**fix(cls, values))

@@ -1,0 +1,176 @@
+"""A training run's folder:
+
+    RUN/config.json        kind, the resolved job config and the optimiser config
+    RUN/model/             the latest checkpoint: what the job's save_model wrote (config.json + safetensors, or a
+                           peft adapter) and training_state.pt (optimiser, scheduler, RNG, step) beside it
+    RUN/metrics.jsonl      one JSON line per logged step and per validation
+    RUN/curves.png         loss, learning rate and validation metrics against steps
+
+A checkpoint is written whole into RUN/.model.tmp and swapped in by renames; a run killed mid-swap leaves the
+previous checkpoint in RUN/.model.old, which `recover` puts back. So RUN/model either loads as one consistent
+checkpoint or does not exist.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+from ..errors import ClapError, UsageError
+
+CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
+_TMP, _OLD = ".model.tmp", ".model.old"
+
+
+def recover(run_dir: Path) -> None:
+    """Undo an interrupted checkpoint swap: the old checkpoint comes back, a partial new one is dropped."""
+    run_dir = Path(run_dir)
+    if not (run_dir / MODEL).exists() and (run_dir / _OLD).exists():
+        os.replace(run_dir / _OLD, run_dir / MODEL)
+    for leftover in (_TMP, _OLD):
+        if (run_dir / leftover).exists():
+            shutil.rmtree(run_dir / leftover)
+
+
+def model_dir(run_dir: Path | str) -> Path:
+    """The checkpoint folder of a run, for `from_pretrained(run_dir)`; a clear error when there is none."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise UsageError(f"{run_dir} does not exist")
+    if os.access(run_dir, os.W_OK):
+        recover(run_dir)
+    if not (run_dir / MODEL).is_dir():
+        raise UsageError(f"{run_dir} holds no trained model (no {MODEL}/): is it a run folder of "
+                         "`clap finetune-planner` or `clap train-actor`?")
+    return run_dir / MODEL
+
+
+def read_config(run_dir: Path | str) -> dict:
+    path = Path(run_dir) / CONFIG
+    if not path.is_file():
+        raise UsageError(f"{run_dir} is not a training run (no {CONFIG})")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        raise ClapError(f"{path} is not valid JSON") from None
+
+
+def write_json_atomic(path: Path, obj) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2))
+    os.replace(tmp, path)
+
+
+def _differences(a, b, prefix="") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b)) for d in _differences(a.get(k), b.get(k), f"{prefix}{k}.")]
+    return [] if a == b else [prefix.rstrip(".")]
+
+
+def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
+    """Check that RUN can take this run before anything is written; True when a checkpoint is resumed.
+    Refused: resuming a run with another config, starting over a folder that holds a trained run, or a
+    folder that cannot be written."""
+    run_dir = Path(run_dir)
+    if run_dir.exists() and not run_dir.is_dir():
+        raise UsageError(f"cannot create or write the run folder {run_dir}: it is a file")
+    parent = next((p for p in (run_dir, *run_dir.parents) if p.exists()), None)
+    if parent is None or not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"cannot create or write the run folder {run_dir}")
+    if run_dir.is_dir():
+        recover(run_dir)
+    has_checkpoint = (run_dir / MODEL).is_dir()
+    if (run_dir / CONFIG).is_file():
+        previous = read_config(run_dir)
+        diff = _differences(previous, config)
+        if diff and has_checkpoint:
+            raise UsageError(f"{run_dir} holds a run with another config (differs in {', '.join(diff[:6])}); "
+                             "choose another --out")
+    if has_checkpoint and not resume:
+        raise UsageError(f"{run_dir} already holds a trained run; pass --resume to continue it or choose another --out")
+    return has_checkpoint and resume
+
+
+def create(run_dir: Path) -> None:
+    """Make the run folder (after everything that can fail on the user's input has been checked)."""
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        probe = run_dir / ".write-probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UsageError(f"cannot create or write the run folder {run_dir}: {e.strerror}") from None
+
+
+def save_checkpoint(run_dir: Path, write) -> None:
+    """`write(folder)` fills a fresh folder; it then replaces RUN/model as one unit."""
+    tmp, old, final = run_dir / _TMP, run_dir / _OLD, run_dir / MODEL
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir(parents=True)
+    write(tmp)
+    if final.exists():
+        os.replace(final, old)
+    os.replace(tmp, final)
+    if old.exists():
+        shutil.rmtree(old)
+
+
+def read_metrics(run_dir: Path) -> list[dict]:
+    path = Path(run_dir) / METRICS
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            break  # a kill mid-append leaves at most a partial last line
+    return rows
+
+
+def truncate_metrics(run_dir: Path, step: int) -> None:
+    """Keep the lines up to the resumed checkpoint's step: what came after it is logged again."""
+    rows = [r for r in read_metrics(run_dir) if r["step"] <= step]
+    tmp = run_dir / f".{METRICS}.tmp"
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    os.replace(tmp, run_dir / METRICS)
+
+
+def append_metrics(run_dir: Path, row: dict) -> None:
+    with open(run_dir / METRICS, "a") as f:
+        f.write(json.dumps(row) + "\n")
+
+
+def plot_curves(run_dir: Path) -> None:
+    """Training loss and learning rate, and every validation metric, against optimiser steps."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_metrics(run_dir)
+    train_rows = [r for r in rows if "loss" in r]
+    val_keys = sorted({k for r in rows for k in r if k.startswith("val/")})
+    panels = 2 + len(val_keys)
+    cols = min(panels, 3)
+    lines = -(-panels // cols)
+    fig, axes = plt.subplots(lines, cols, figsize=(4.2 * cols, 3.2 * lines), squeeze=False)
+    flat = axes.ravel()
+    steps = [r["step"] for r in train_rows]
+    flat[0].plot(steps, [r["loss"] for r in train_rows])
+    flat[0].set(title="training loss", xlabel="step", yscale="log" if train_rows and min(r["loss"] for r in train_rows) > 0 else "linear")
+    flat[1].plot(steps, [r["lr"] for r in train_rows])
+    flat[1].set(title="learning rate", xlabel="step")
+    for ax, key in zip(flat[2:], val_keys):
+        points = [(r["step"], r[key]) for r in rows if key in r]
+        ax.plot(*zip(*points), marker="o")
+        ax.set(title=key.removeprefix("val/"), xlabel="step")
+    for ax in flat[panels:]:
+        ax.axis("off")
+    fig.tight_layout()
+    tmp = run_dir / f".{CURVES}.tmp.png"
+    fig.savefig(tmp, dpi=90)
+    plt.close(fig)
+    os.replace(tmp, run_dir / CURVES)

@@ -1,0 +1,178 @@
+"""The shared training loop on a small regression job: learning, exact resume, run-folder rules, config layering."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from safetensors.torch import load_file, save_file
+
+from clap_core.errors import UsageError
+from clap_core.training import OptimConfig, lr_factor, read_metrics, resolve_job_config, train
+from clap_core.training import run_dir as rd
+
+
+class NoisyLine(torch.utils.data.Dataset):
+    """y = 3x - 1 plus noise that changes with the epoch (as augmentation does)."""
+
+    def __init__(self, size: int):
+        self.x = torch.linspace(-1, 1, size).unsqueeze(1)
+        self.epoch = 0
+
+    def set_epoch(self, epoch: int):
+        self.epoch = epoch
+
+    def __len__(self):
+        return len(self.x)
+
+    def __getitem__(self, i):
+        noise = torch.randn(1, generator=torch.Generator().manual_seed(1000 * self.epoch + i)) * 0.01
+        return {"x": self.x[i], "y": 3 * self.x[i] - 1 + noise}
+
+
+class LineJob:
+    kind = "line"
+
+    def __init__(self, size: int = 40):
+        self.size = size
+
+    def config_dict(self):
+        return {"size": self.size}
+
+    def build_model(self):
+        # dropout: a resumed run must restore the RNG to reproduce the curve
+        return torch.nn.Sequential(torch.nn.Linear(1, 16), torch.nn.Dropout(0.1), torch.nn.Tanh(), torch.nn.Linear(16, 1))
+
+    def trainable_parameters(self, model):
+        return list(model.parameters())
+
+    def train_dataset(self):
+        return NoisyLine(self.size)
+
+    def val_dataset(self):
+        return NoisyLine(10)
+
+    def collate(self, samples):
+        return {k: torch.stack([s[k] for s in samples]) for k in samples[0]}
+
+    def loss(self, model, batch):
+        loss = torch.nn.functional.mse_loss(model(batch["x"]), batch["y"])
+        return loss, {"mse": loss.item()}
+
+    def validate(self, model, loader):
+        errors = [(model(b["x"]) - b["y"]).abs().mean() for b in loader]
+        return {"mae": float(torch.stack(errors).mean())}
+
+    def save_model(self, model, directory: Path):
+        save_file(model.state_dict(), directory / "model.safetensors")
+        (directory / "config.json").write_text(json.dumps(self.config_dict()))
+
+    def load_model(self, directory: Path):
+        model = self.build_model()
+        model.load_state_dict(load_file(directory / "model.safetensors"))
+        return model
+
+
+OPTIM = OptimConfig(lr=0.05, batch_size=4, grad_accum=2, steps=12, warmup_steps=2, log_every=1, val_every=6,
+                    save_every=4, device="cpu")
+
+
+class Kill(Exception):
+    pass
+
+
+def test_training_lowers_the_loss_and_writes_the_run_folder(tmp_path):
+    run = tmp_path / "run"
+    last = train(LineJob(), run, dataclasses.replace(OPTIM, steps=40, val_every=40))
+    rows = read_metrics(run)
+    losses = [r["loss"] for r in rows if "loss" in r]
+    assert len(losses) == 40 and sum(losses[-5:]) < 0.2 * sum(losses[:5])
+    assert "val/mae" in last and last["val/mae"] < 0.5
+    assert (run / "model" / "model.safetensors").exists() and (run / "model" / rd.STATE).exists()
+    assert (run / "curves.png").stat().st_size > 1000
+    config = json.loads((run / "config.json").read_text())
+    assert config["kind"] == "line" and config["optim"]["steps"] == 40
+
+
+def test_resume_after_a_kill_reproduces_the_uninterrupted_run(tmp_path):
+    whole = tmp_path / "whole"
+    train(LineJob(), whole, OPTIM)
+
+    def kill_at_6(event):
+        if event["step"] == 6:
+            raise Kill
+
+    cut = tmp_path / "cut"
+    with pytest.raises(Kill):
+        train(LineJob(), cut, OPTIM, progress=kill_at_6)
+    with pytest.raises(UsageError, match="--resume"):
+        train(LineJob(), cut, OPTIM)  # a trained run is never silently overwritten
+    train(LineJob(), cut, OPTIM, resume=True)
+    def without_timing(rows):
+        return [{k: v for k, v in r.items() if k != "samples_per_s"} for r in rows]
+
+    assert without_timing(read_metrics(cut)) == without_timing(read_metrics(whole))
+    a, b = load_file(whole / "model" / "model.safetensors"), load_file(cut / "model" / "model.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_a_run_folder_with_another_config_is_refused_before_anything_is_written(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
+    before = {p: p.stat().st_mtime_ns for p in run.rglob("*")}
+    with pytest.raises(UsageError, match="another config"):
+        train(LineJob(size=30), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+    assert {p: p.stat().st_mtime_ns for p in run.rglob("*")} == before
+
+
+@pytest.mark.parametrize("out", ["/proc/clap-run", "file/run"])
+def test_an_unwritable_run_folder_is_a_usage_error(tmp_path, monkeypatch, out):
+    monkeypatch.chdir(tmp_path)
+    Path("file").write_text("not a folder")
+    with pytest.raises(UsageError, match="cannot create or write"):
+        train(LineJob(), Path(out), OPTIM)
+
+
+def test_an_interrupted_checkpoint_swap_recovers_the_previous_checkpoint(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
+    (run / "model").rename(run / ".model.old")  # killed between the two renames of a swap
+    (run / ".model.tmp").mkdir()
+    assert rd.model_dir(run) == run / "model" and (run / "model" / "model.safetensors").exists()
+    assert not (run / ".model.tmp").exists() and not (run / ".model.old").exists()
+
+
+def test_warmup_then_cosine_schedule():
+    assert lr_factor(0, 100, 10, 0.01) == pytest.approx(0.1)
+    assert lr_factor(9, 100, 10, 0.01) == pytest.approx(1.0)
+    assert lr_factor(10, 100, 10, 0.01) == pytest.approx(1.0)
+    assert lr_factor(55, 100, 10, 0.01) == pytest.approx(0.505)
+    assert lr_factor(100, 100, 10, 0.01) == pytest.approx(0.01)
+
+
+@dataclasses.dataclass(frozen=True)
+class ToyConfig:
+    width: int = 8
+    name: str = "toy"
+    optim: OptimConfig = dataclasses.field(default_factory=OptimConfig)
+
+
+def test_job_config_layers_preset_file_and_flags(tmp_path, monkeypatch):
+    from clap_core.training import config as training_config
+
+    monkeypatch.setattr(training_config, "PRESETS_DIR", tmp_path)
+    (tmp_path / "toy-cpu.yaml").write_text("width: 16\noptim: {lr: 0.1, epochs: 2, batch_size: 4}\n")
+    user = tmp_path / "mine.yaml"
+    user.write_text("name: mine\noptim: {batch_size: 6}\n")
+    cfg = resolve_job_config(ToyConfig, "toy", "cpu", user, {"width": None}, {"steps": 7, "lr": None})
+    assert cfg == ToyConfig(width=16, name="mine", optim=OptimConfig(lr=0.1, epochs=None, steps=7, batch_size=6))
+    with pytest.raises(UsageError, match="unknown toy preset 'gpu'; available: cpu"):
+        resolve_job_config(ToyConfig, "toy", "gpu")
+    user.write_text("optim: {batch_sise: 6}\n")
+    with pytest.raises(UsageError, match="batch_sise"):
+        resolve_job_config(ToyConfig, "toy", "cpu", user)
+    with pytest.raises(UsageError, match="lr must be positive"):
+        resolve_job_config(ToyConfig, "toy", "cpu", None, {}, {"lr": -1.0})
