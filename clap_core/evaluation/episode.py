@@ -20,14 +20,16 @@ class EpisodeResult:
     reason: str  # "" on success; otherwise why the episode ended
     wall_time_s: float
     step_instructions: list[str] = field(default_factory=list)
+    policy_stats: dict = field(default_factory=dict)  # the policy's counters (e.g. planner retries)
 
 
 def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
-                after_reset: Callable[[], None] | None = None) -> EpisodeResult:
+                after_reset: Callable[[], None] | None = None, instruction: str | None = None) -> EpisodeResult:
     """Reset, then act until the policy says done, the task succeeds, a motion fails or the step limit.
-    `after_reset` runs once the scene is built (e.g. to start a video)."""
+    `after_reset` runs once the scene is built (e.g. to start a video). `instruction`: what the policy is told
+    (default: the scene's own instruction), e.g. a user's free text matched to this variation."""
     start = time.perf_counter()
-    render = not policy.privileged  # the expert reads the true state; rendering for it is wasted time
+    render = policy.renders  # the expert reads the true state; rendering for it is wasted time
     try:
         env.reset(seed)
     except SceneError as e:  # the same seed fails for every policy, so comparisons stay fair
@@ -44,9 +46,9 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
         if len(history.steps) >= max_steps:
             reason = f"step_limit: {max_steps} actions without success"
             break
-        decision = policy.act(observation, env.instruction, history)
+        decision = policy.act(observation, instruction or env.instruction, history)
         if decision is None:
-            reason = "policy_done: the policy stopped before the task succeeded"
+            reason = policy.stop_reason()
             break
         action, step_instruction = decision
         result = env.step(action)
@@ -57,4 +59,5 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
         observation = env.observe(render)
     success = env.success()
     return EpisodeResult(env.task.id, seed, success, len(history.steps), "" if success else reason,
-                         time.perf_counter() - start, [s.step_instruction for s in history.steps])
+                         time.perf_counter() - start, [s.step_instruction for s in history.steps],
+                         policy.episode_stats())

@@ -25,11 +25,25 @@ class History:
 
 
 class Policy(ABC):
-    #: a privileged policy (the expert) reads the true scene state through the env it is reset with
+    #: a privileged policy (the expert, an oracle half) reads the true scene state through the env it is reset with
     privileged: bool = False
+    #: whether act() reads the camera images (rendering them is most of an observation's cost)
+    renders: bool = True
 
     def reset(self, env: TaskEnv) -> None:
         """Called after every env.reset, before the first act."""
+
+    def describe(self) -> dict:
+        """What result files record about this policy (its checkpoints and their training data)."""
+        return {}
+
+    def stop_reason(self) -> str:
+        """Why act() returned None (recorded as the episode's failure reason)."""
+        return "policy_done: the policy stopped before the task succeeded"
+
+    def episode_stats(self) -> dict:
+        """Counters of the episode just run (e.g. planner retries), recorded with it."""
+        return {}
 
     @abstractmethod
     def act(self, observation: Observation, instruction: str, history: History) -> tuple[Action, str] | None:

@@ -8,6 +8,7 @@ from .base import History, Policy
 
 class ExpertPolicy(Policy):
     privileged = True
+    renders = False
 
     def reset(self, env: TaskEnv) -> None:
         self._keyframes = env.task.expert(env)

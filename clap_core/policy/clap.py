@@ -1,0 +1,134 @@
+"""CLAP as a policy: each step the coarse task planner gives the task-related objects, the step instruction and
+a 3D keypoint; the fine-grained action predictor, on the views zoomed around that keypoint, gives the action;
+the motion planner executes it.
+
+The planner runs round 1 (the current sub-task's plan) when a sub-task begins and round 2 (objects, step,
+keypoint) every step, inside a `PlannerSession` that keeps the previous step. A planner failure (output that
+does not parse, a pixel off the image, a keypoint outside the scene) is retried once with sampling; if the
+retry fails too the policy gives up the episode (reason `planner_failure: ...`): acting on a keypoint the
+planner did not produce would score something other than CLAP. Failures and retries are counted per episode.
+
+Diagnosis modes replace one half by the scripted expert, which reads the true scene state:
+  planner="oracle": the expert's step instruction and keypoint (its next keyframe's position) - scores the actor;
+  actor="oracle":   the expert's next keyframe action, moved to the planner's keypoint - scores the planner.
+The expert plans its keyframes as if its own earlier ones had been executed, so an oracle half is exact only
+while the other half follows it closely.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..geometry import fuse_observation, render_views, stack_frames
+from ..sim.action import Action
+from ..tasks.env import Observation, TaskEnv
+from .base import History, Policy
+
+ORACLE = "oracle"
+
+
+def observation_cloud(observation: Observation):
+    """The fused world-frame cloud of a live observation (all cameras), as the datasets fuse stored ones."""
+    return fuse_observation(stack_frames(observation.frames))
+
+
+def gripper_pose(observation: Observation) -> np.ndarray:
+    return np.concatenate([observation.gripper_position, observation.gripper_quaternion]).astype(np.float32)
+
+
+def _moved(action: Action, position) -> Action:
+    return Action(tuple(float(v) for v in position), action.quaternion, action.gripper_open, action.ignore_collisions)
+
+
+class ClapPolicy(Policy):
+    """planner, actor: run folders of `clap finetune-planner` / `clap train-actor`, or "oracle"."""
+
+    def __init__(self, planner: str | Path, actor: str | Path, device: str = "cpu"):
+        if planner == ORACLE and actor == ORACLE:
+            raise ValueError("at most one of planner and actor can be the oracle (both is the expert policy)")
+        from ..actor import Actor
+        from ..planner import Planner
+
+        self.planner = None if planner == ORACLE else Planner.from_pretrained(planner, device=device)
+        self.actor = None if actor == ORACLE else Actor.from_pretrained(actor, device=device)
+        # an oracle half reads the true scene state through the env; the other half still needs the cameras
+        self.privileged = ORACLE in (planner, actor)
+        self.sources = {"planner": str(planner), "actor": str(actor)}
+        self.last_step = None  # the planner's output of the last step (for videos and logs)
+
+    def describe(self) -> dict:
+        """What the result files record: the checkpoints, the data they were trained on, the plans they saw."""
+        return {"planner": self.planner.describe() if self.planner else ORACLE,
+                "actor": self.actor.describe() if self.actor else ORACLE}
+
+    def reset(self, env: TaskEnv) -> None:
+        self._expert = env.task.expert(env) if self.privileged else None
+        self._session = None
+        self.stats = {"planner_retries": 0, "planner_failures": 0}
+        self.last_step = None
+        self._failure = ""
+
+    def act(self, observation: Observation, instruction: str, history: History):
+        cloud = observation_cloud(observation)
+        if self._session is None and self.planner is not None:
+            # the instruction as the user typed it, not the matched variation's: language generalisation
+            self._session = self.planner.session(instruction)
+        expert = next(self._expert, None) if self._expert is not None else None
+        if self.privileged and expert is None:
+            return None  # the expert has no keyframe left: the oracle half cannot go on
+        if self.planner is None:
+            step, keypoint = expert.step, np.asarray(expert.action.position, dtype=np.float32)
+        else:
+            planned = self._plan(cloud)
+            if planned is None:
+                return None
+            step, keypoint = planned.step, np.asarray(planned.keypoint, dtype=np.float32)
+        if self.actor is None:
+            action = _moved(expert.action, keypoint)
+        else:
+            action = self.actor.predict(cloud.points, cloud.colors, keypoint, step, gripper_pose(observation),
+                                        observation.gripper_open).action
+        return action, step
+
+    def _plan(self, cloud):
+        views = render_views(cloud.points, cloud.colors, self.planner.geometry)
+        planned = self._session.step(views)
+        if planned.error is not None:
+            self.stats["planner_retries"] += 1
+            planned = self._session.step(views, sample=True)
+        self.last_step = planned
+        if planned.error is not None:
+            self.stats["planner_failures"] += 1
+            self._failure = f"planner_failure: {planned.error}"
+            return None
+        return planned
+
+    def stop_reason(self) -> str:
+        return self._failure or super().stop_reason()
+
+    def episode_stats(self) -> dict:
+        return dict(self.stats)
+
+
+class Rvt2Policy(Policy):
+    """The RVT-2 baseline: a coarse multi-view transformer finds the keypoint on the whole scene, a fine one
+    gives the action on the views zoomed around it; both read the whole task description."""
+
+    def __init__(self, checkpoint: str | Path, device: str = "cpu"):
+        from ..actor import RVT2
+
+        self.model = RVT2.from_pretrained(checkpoint, device=device)
+        self.sources = {"checkpoint": str(checkpoint)}
+
+    def describe(self) -> dict:
+        return {"rvt2": self.model.describe()}
+
+    def act(self, observation: Observation, instruction: str, history: History):
+        cloud = observation_cloud(observation)
+        with torch.no_grad():
+            prediction = self.model.predict(cloud.points, cloud.colors, instruction, gripper_pose(observation),
+                                            observation.gripper_open)
+        return prediction.action, instruction
