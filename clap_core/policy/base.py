@@ -45,6 +45,10 @@ class Policy(ABC):
         """Counters of the episode just run (e.g. planner retries), recorded with it."""
         return {}
 
+    def video_panel(self, size: int):
+        """An image (size, size, 3) uint8 of what the policy is thinking, shown beside video frames; None: nothing."""
+        return None
+
     @abstractmethod
     def act(self, observation: Observation, instruction: str, history: History) -> tuple[Action, str] | None:
         """The next keyframe action and its step instruction, or None when the policy considers the task done."""

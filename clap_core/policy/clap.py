@@ -57,7 +57,8 @@ class ClapPolicy(Policy):
         # an oracle half reads the true scene state through the env; the other half still needs the cameras
         self.privileged = ORACLE in (planner, actor)
         self.sources = {"planner": str(planner), "actor": str(actor)}
-        self.last_step = None  # the planner's output of the last step (for videos and logs)
+        self.last_step = None  # the planner's output of the last step and the views it saw (for videos)
+        self.last_views = None
 
     def describe(self) -> dict:
         """What the result files record: the checkpoints, the data they were trained on, the plans they saw."""
@@ -68,7 +69,7 @@ class ClapPolicy(Policy):
         self._expert = env.task.expert(env) if self.privileged else None
         self._session = None
         self.stats = {"planner_retries": 0, "planner_failures": 0}
-        self.last_step = None
+        self.last_step, self.last_views = None, None
         self._failure = ""
 
     def act(self, observation: Observation, instruction: str, history: History):
@@ -95,6 +96,7 @@ class ClapPolicy(Policy):
 
     def _plan(self, cloud):
         views = render_views(cloud.points, cloud.colors, self.planner.geometry)
+        self.last_views = views
         planned = self._session.step(views)
         if planned.error is not None:
             self.stats["planner_retries"] += 1
@@ -111,6 +113,15 @@ class ClapPolicy(Policy):
 
     def episode_stats(self) -> dict:
         return dict(self.stats)
+
+    def video_panel(self, size: int):
+        if self.last_views is None or self.last_step is None:
+            return None
+        from ..evaluation.overlay import planner_panel
+        planned = self.last_step
+        keypoint = None if planned.error is not None else planned.keypoint_pixels
+        step = f"planner failed: {planned.error}" if planned.error is not None else planned.step
+        return planner_panel(self.last_views.rgb, keypoint, planned.objects, step, size)
 
 
 class Rvt2Policy(Policy):
