@@ -14,7 +14,7 @@ from .base import Keyframe, LanguagePlan, Task
 from .registry import register
 from .skills import keyframe, wrist_central
 
-OPEN = 0.13  # m out of the carcass: success
+OPEN = 0.15  # m out of the carcass: success, as RLBench's
 PULL = 0.18  # m the expert pulls the handle
 PRE_GRASP = 0.08  # m before the handle along the approach
 # How far the hand's approach points below the horizontal, per handle kind. The pull towards the robot bends
@@ -58,10 +58,10 @@ class OpenDrawer(Task):
     variations = {0: "bottom", 1: "middle", 2: "top"}
     cabinet_spec: CabinetSpec = CHEST_OF_DRAWERS
     # where the cabinet's footprint centre stands: at the back of the table, facing the robot, turned by up
-    # to 20 degrees
+    # to 22.5 degrees (RLBench's range)
     cabinet_x = (0.61, 0.67)
     cabinet_y = (-0.12, 0.12)
-    cabinet_yaw = (-np.pi / 9, np.pi / 9)
+    cabinet_yaw = (-np.pi / 8, np.pi / 8)
 
     def instructions(self):
         d = self.param

@@ -1,7 +1,12 @@
 """put_all_groceries_in_cupboard: put every grocery item on the table into the cupboard.
 
 Long-horizon: one sub-task per item, each the pick-and-shelve of put_groceries_in_cupboard, into its own
-place across a cupboard wide enough for them all.
+place across a cupboard wide enough for them all. Success needs every item inside and let go (the gripper
+empty at the end), as GemBench's.
+
+Differs from GemBench: four of GemBench's seven groceries. The expert's six keyframes per item make 42 for
+seven, beyond the protocol's 25 actions, and the three-keyframe forms tried (issue 8) failed: RRT-Connect
+finds no way out of the compartment to the next item, and a collision-checked carry into it collides there.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ class PutAllGroceriesInCupboard(Task):
     variations = {0: ("crackers box", "soup can", "spam can", "chocolate jello box")}
 
     def instructions(self):
-        return ["put all the groceries in the cupboard", "put away every grocery item in the cupboard",
+        return ["put all of the groceries in the cupboard", "put away every grocery item in the cupboard",
                 "move all the groceries from the table into the cupboard",
                 "pick up each grocery item and place it inside the cupboard",
                 "clear the groceries off the table into the cupboard"]
@@ -61,7 +66,7 @@ class PutAllGroceriesInCupboard(Task):
         return {self.param[i]: float(p) for i, p in zip(np.argsort(lateral), places)}
 
     def success(self, env):
-        return all(self.cupboard.contains(0, env.world.pose(g)[0]) for g in self.param)
+        return all(self.cupboard.contains(0, env.world.pose(g)[0]) and not env.holding(g) for g in self.param)
 
     def expert(self, env):
         world = env.world

@@ -1,5 +1,9 @@
 """put_groceries_in_cupboard: pick the named grocery item from the table and put it into the cupboard.
 
+As GemBench's: all nine groceries stand on the table in every scene, training included, so that the L2 items
+(mustard bottle, sugar box) are seen in training as distractors and the L2 novelty is which one is asked for.
+Success as RLBench's: the item inside the cupboard and let go.
+
 Also home of `pick_and_shelve`, the expert skill every task that puts an object into a shelf unit uses.
 """
 
@@ -19,10 +23,9 @@ from .registry import register
 from .scene import sample_positions
 from .skills import keyframe, pick, wrist_central
 
-# L2 items of this task: never in training scenes, and never a distractor (their own scenes show the usual items)
-UNSEEN = ("mustard bottle", "sugar box")
-DISTRACTORS = 3
 ITEM_REGION = ((0.05, -0.30), (0.36, 0.30))  # in front of the cupboard
+# nine items need more of the table: nearer the robot's base and further to the sides
+ALL_ITEMS_REGION = ((-0.02, -0.38), (0.37, 0.38))
 # The hand carries an object into a compartment pointing down by this much: a horizontal hand sits at the
 # Panda's wrist limits, and a tilted one leans a tall object's top inwards, so that it falls inside.
 INSERT_TILT = np.radians(45)
@@ -79,8 +82,9 @@ class PutGroceriesInCupboard(Task):
 
     def instructions(self):
         g = self.param
+        # GemBench's four, then a paraphrase of this project's
         return [f"put the {g} in the cupboard", f"pick up the {g} and place it in the cupboard",
-                f"move the {g} into the cupboard", f"put away the {g} in the cupboard",
+                f"move the {g} to the bottom shelf", f"put away the {g} in the cupboard",
                 f"grasp the {g} and put it inside the cupboard"]
 
     def plan(self):
@@ -90,9 +94,9 @@ class PutGroceriesInCupboard(Task):
         world = env.world
         self.cupboard = ShelfUnit(world, CUPBOARD, (rng.uniform(0.58, 0.64), rng.uniform(-0.1, 0.1)),
                                   rng.uniform(-np.pi / 9, np.pi / 9), "cupboard")
-        others = [g for g in GROCERIES if g not in (self.param, *UNSEEN)]
-        items = [GROCERIES[self.param]] + [GROCERIES[g] for g in rng.choice(others, DISTRACTORS, replace=False)]
-        spots = sample_positions(rng, [g.footprint_radius for g in items], region=ITEM_REGION,
+        # the largest first: they find room while the table is still empty
+        items = sorted(GROCERIES.values(), key=lambda g: -g.footprint_radius)
+        spots = sample_positions(rng, [g.footprint_radius for g in items], region=ALL_ITEMS_REGION, margin=0.015,
                                  taken=[self.cupboard.approach_disc(0.12)])
         for item, spot in zip(items, spots):
             quat = quat_from_yaw(rng.uniform(-np.pi, np.pi))
@@ -100,7 +104,7 @@ class PutGroceriesInCupboard(Task):
             world.add(item.name, body)
 
     def success(self, env):
-        return self.cupboard.contains(0, env.world.pose(self.param)[0])
+        return self.cupboard.contains(0, env.world.pose(self.param)[0]) and not env.holding(self.param)
 
     def expert(self, env):
         objects = {self.param: env.world.pose(self.param)[0], "cupboard": self.cupboard.compartment_centre(0)}

@@ -66,7 +66,8 @@ class PutInSafe(Task):
         world.add(self.item.name, body)
 
     def success(self, env):
-        return self.safe.contains(self.shelf, env.world.pose(self.item.name)[0])
+        """On the shelf and let go, as RLBench's."""
+        return self.safe.contains(self.shelf, env.world.pose(self.item.name)[0]) and not env.holding(self.item.name)
 
     def expert(self, env):
         item = self.item

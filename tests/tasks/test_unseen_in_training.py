@@ -8,7 +8,6 @@ import pytest
 from clap_core.tasks.colors import COLORS, EXTRA_COLORS, rgba
 from clap_core.tasks.env import TaskEnv
 from clap_core.tasks.levels import L2, TRAIN
-from clap_core.tasks.put_groceries_in_cupboard import UNSEEN as UNSEEN_GROCERIES
 from clap_core.tasks.registry import make_task
 
 SCENES = range(10)
@@ -44,13 +43,3 @@ def test_training_scenes_never_show_l2_colours(task, small_env_config):
             shown = np.abs(scene_colours(env)[:, None] - unseen[None]).max(axis=2) < 1e-3
             assert not shown.any(), f"{variation} seed {seed} shows an L2 colour"
         env.close()
-
-
-@pytest.mark.parametrize("variation", [v for v in TRAIN if v.startswith("put_groceries_in_cupboard+")])
-def test_training_scenes_never_show_l2_groceries(variation, small_env_config):
-    env = TaskEnv(variation, small_env_config)
-    for seed in SCENES:
-        env.reset(seed)
-        shown = set(UNSEEN_GROCERIES) & set(env.world.bodies)
-        assert not shown, f"{variation} seed {seed} shows {shown}"
-    env.close()
