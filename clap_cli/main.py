@@ -1,8 +1,15 @@
-"""The `clap` command: argument parsing, rich output and exit codes; the work happens in clap_core."""
+"""The `clap` command: argument parsing, rich output and exit codes; the work happens in clap_core.
+
+Exit codes: 0 done; 1 a failure while running (corrupt data, a simulator or disk error); 2 a usage error
+(an option, value, name, config file or output path that cannot be used; nothing has been written);
+130 interrupted. Every error is one line on stderr, never a traceback. User input is checked by
+`clap_core.validation`, which every subcommand and config uses."""
 
 from __future__ import annotations
 
 import functools
+import re
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -11,13 +18,50 @@ from rich.console import Console
 from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn,
                            TimeRemainingColumn)
 from rich.table import Table
+from rich.text import Text
 
-from clap_core.errors import ClapError
+try:  # typer >= 0.29 parses with its own copy of click
+    from typer import _click as click
+except ImportError:
+    import click
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
-                  help="CLAP: coarse-to-fine manipulation with language-aligned 3D keypoints, on GemBench rebuilt in PyBullet.")
+from clap_core.errors import ClapError, UsageError
+from clap_core.validation import LEVEL_FORMS, check_seed, check_video_path, parse_level, parse_names, parse_seed_list
+
 console = Console()
 err_console = Console(stderr=True)
+
+
+def print_error(message: str) -> None:
+    """One line, whatever the terminal's width or the characters in the message (paths with [brackets])."""
+    err_console.print(Text.assemble(("error: ", "bold red"), re.sub(r"\s+", " ", str(message)).strip()),
+                      soft_wrap=True)
+
+
+class OneLineErrors(typer.core.TyperGroup):
+    """Click's own usage errors (a missing option, a value out of range, an unknown flag) as one line and
+    exit code 2, like the errors the commands raise, instead of a usage box."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except click.exceptions.NoArgsIsHelpError as e:
+            click.echo(e.ctx.get_help())
+            sys.exit(e.exit_code)
+        except click.ClickException as e:
+            command = f" (see `{e.ctx.command_path} --help`)" if getattr(e, "ctx", None) is not None else ""
+            print_error(e.format_message() + command)
+            sys.exit(e.exit_code)
+        except click.exceptions.Abort:
+            print_error("aborted")
+            sys.exit(1)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+app = typer.Typer(cls=OneLineErrors, add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
+                  help="CLAP: coarse-to-fine manipulation with language-aligned 3D keypoints, on GemBench rebuilt in PyBullet.")
 
 
 def user_errors(fn):
@@ -27,7 +71,7 @@ def user_errors(fn):
         try:
             return fn(*args, **kwargs)
         except ClapError as e:
-            err_console.print(f"[bold red]error:[/] {e}")
+            print_error(str(e))
             raise typer.Exit(e.exit_code)
         except KeyboardInterrupt:
             err_console.print("[yellow]interrupted[/]: finished work is on disk; rerun the same command to resume")
@@ -35,9 +79,8 @@ def user_errors(fn):
     return wrapper
 
 
-def split_names(values: Optional[list[str]]) -> tuple[str, ...]:
-    """`--tasks a,b --tasks c` -> (a, b, c)."""
-    return tuple(n.strip() for v in values or () for n in v.split(",") if n.strip())
+LEVEL_HELP = f"GemBench level: {LEVEL_FORMS} (default train); exclusive with --tasks"
+TASKS_HELP = "variations or task names, comma separated; exclusive with --level"
 
 
 class EpisodesPerMinute(ProgressColumn):
@@ -53,10 +96,11 @@ def progress_bar() -> Progress:
 
 @app.command()
 @user_errors
-def tasks(level: Optional[str] = typer.Option(None, help="train | l1 | l2 | l3 | l4 (default: every implemented variation)")):
+def tasks(level: Optional[str] = typer.Option(None, help=f"{LEVEL_FORMS} (default: every implemented variation)")):
     """List task variations and their first instruction."""
     from clap_core.tasks.registry import all_variations, level_variations, make_task
 
+    level = parse_level(level) if level is not None else None
     ids = list(level_variations(level)) if level else all_variations()
     table = Table(title=f"GemBench variations ({level or 'all implemented'}: {len(ids)})")
     table.add_column("variation", style="cyan")
@@ -70,8 +114,8 @@ def tasks(level: Optional[str] = typer.Option(None, help="train | l1 | l2 | l3 |
 @user_errors
 def collect(
     out_dir: Path = typer.Argument(..., help="dataset folder (created, or resumed if it exists)"),
-    level: Optional[str] = typer.Option(None, help="train (default) | l1 | l2 | l3 | l4"),
-    tasks: Optional[list[str]] = typer.Option(None, "--tasks", help="variations or task names, comma separated"),
+    level: Optional[str] = typer.Option(None, help=LEVEL_HELP),
+    tasks: Optional[list[str]] = typer.Option(None, "--tasks", help=TASKS_HELP),
     episodes_per_variation: Optional[int] = typer.Option(None, help="episodes per variation (default 20)"),
     seed: Optional[int] = typer.Option(None, help="first seed; episode i uses seed + i (default 0)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
@@ -84,11 +128,14 @@ def collect(
     from clap_core.config import resolve_config
     from clap_core.data.collect import CollectConfig, collect as run_collect
 
-    cfg = resolve_config(CollectConfig, config, level=level, tasks=split_names(tasks) or None,
+    cfg = resolve_config(CollectConfig, config, level=level, tasks=parse_names(tasks),
                          episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
                          image_size=image_size, followup_observations=followup_observations,
                          object_scenes=object_scenes)
-    total, outcomes = run_collect(out_dir, cfg)
+    def report_damaged(file: str, why: str) -> None:
+        console.print(Text.assemble(("damaged ", "yellow"), f"{file}: {why}; recording it again"), soft_wrap=True)
+
+    total, outcomes = run_collect(out_dir, cfg, on_damaged=report_damaged)
     kept, failed = 0, []
     with progress_bar() as progress:
         bar = progress.add_task("collect", total=total, status="")
@@ -102,7 +149,7 @@ def collect(
         console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {f.reason}")
     what = "object scenes" if cfg.object_scenes else "episodes"
     console.print(f"{out_dir}: {kept} new {what} kept, {len(failed)} failed"
-                  + ("; nothing left to do" if total == 0 else ""))
+                  + ("; nothing left to do" if total == 0 else ""), soft_wrap=True)
 
 
 @app.command()
@@ -110,23 +157,29 @@ def collect(
 def rollout(
     task: str = typer.Option(..., help="variation id, task name or free text, e.g. 'open drawer'"),
     policy: str = typer.Option("expert", help="expert"),
-    seed: int = typer.Option(0, help="scene seed"),
+    seed: int = typer.Option(0, help="scene seed (>= 0)"),
     max_steps: int = typer.Option(25, min=1, help="at most this many keyframe actions"),
-    render: Optional[Path] = typer.Option(None, help="write an mp4 of the episode here"),
-    camera: str = typer.Option("front", help="camera for the video"),
+    render: Optional[Path] = typer.Option(None, help="write a video of the episode here (.mp4, .mkv, .mov, .avi)"),
+    camera: str = typer.Option("overview", help="camera for the video: overview (sees the arm and the objects' "
+                                                "robot-facing side), front, left_shoulder, right_shoulder, wrist"),
     fps: int = typer.Option(20, min=1, max=240, help="video frames per simulated second"),
     video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
 ):
     """Run one episode, print success and the steps taken, optionally write a video."""
     from clap_core.evaluation.episode import run_episode
     from clap_core.evaluation.video import VideoRecorder
-    from clap_core.policy.registry import make_policy
+    from clap_core.policy.registry import POLICIES, make_policy
     from clap_core.sim.cameras import STATIC_CAMERAS
     from clap_core.tasks.env import TaskEnv
     from clap_core.tasks.registry import resolve
 
+    check_seed(seed, "--seed")
     if camera not in STATIC_CAMERAS:
-        raise ClapError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
+        raise UsageError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
+    if render is not None:
+        check_video_path(render)
+    if policy not in POLICIES:
+        raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
     variation = resolve(task)
     chosen = make_policy(policy)
     env = TaskEnv(variation)
@@ -163,10 +216,10 @@ def train_actor():
 @app.command()
 @user_errors
 def evaluate(
-    level: Optional[str] = typer.Option(None, help="train (default) | l1 | l2 | l3 | l4"),
-    tasks: Optional[list[str]] = typer.Option(None, "--tasks", help="variations or task names, comma separated"),
+    level: Optional[str] = typer.Option(None, help=LEVEL_HELP),
+    tasks: Optional[list[str]] = typer.Option(None, "--tasks", help=TASKS_HELP),
     policy: Optional[str] = typer.Option(None, help="expert (default)"),
-    seeds: Optional[str] = typer.Option(None, help="test seeds, comma separated (default 200,300,400,500,600)"),
+    seeds: Optional[str] = typer.Option(None, help="test seeds, distinct, >= 0, comma separated (default 200,300,400,500,600)"),
     episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20)"),
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
@@ -180,12 +233,8 @@ def evaluate(
     from clap_core.evaluation.protocol import EvalConfig, evaluate as run_evaluate
     from clap_core.evaluation.summary import PLOT, SUMMARY, write_summary
 
-    try:
-        seed_list = tuple(int(s) for s in seeds.split(",")) if seeds else None
-    except ValueError:
-        raise ClapError(f"--seeds takes integers separated by commas, got {seeds!r}") from None
-    cfg = resolve_config(EvalConfig, config, level=level, tasks=split_names(tasks) or None, policy=policy,
-                         seeds=seed_list, episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
+    cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
+                         seeds=parse_seed_list(seeds), episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
                          image_size=image_size)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
     total, results = run_evaluate(out, cfg)

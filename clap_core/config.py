@@ -8,34 +8,37 @@ from typing import Any, TypeVar
 
 import yaml
 
-from .errors import ClapError
+from .errors import UsageError
 
 C = TypeVar("C")
 
 
 def resolve_config(cls: type[C], yaml_path: Path | None = None, **overrides: Any) -> C:
-    """Defaults, then the YAML file's values, then every override that is not None (the command line)."""
+    """Defaults, then the YAML file's values, then every override that is not None (the command line).
+    Every problem with them is a UsageError (exit code 2)."""
     values: dict[str, Any] = {}
     if yaml_path is not None:
         path = Path(yaml_path)
         if not path.exists():
-            raise ClapError(f"config file {path} does not exist")
+            raise UsageError(f"config file {path} does not exist")
         try:
             loaded = yaml.safe_load(path.read_text()) or {}
         except yaml.YAMLError as e:
-            raise ClapError(f"config file {path} is not valid YAML: {e}") from None
+            raise UsageError(f"config file {path} is not valid YAML: {e}") from None
         if not isinstance(loaded, dict):
-            raise ClapError(f"config file {path} must hold a mapping of field names to values")
+            raise UsageError(f"config file {path} must hold a mapping of field names to values")
         values.update(loaded)
     values.update({k: v for k, v in overrides.items() if v is not None})
     known = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise ClapError(f"unknown config field(s) {', '.join(unknown)} for {cls.__name__}; known: {', '.join(sorted(known))}")
+        raise UsageError(f"unknown config field(s) {', '.join(unknown)} for {cls.__name__}; known: {', '.join(sorted(known))}")
     try:
         return cls(**values)
+    except UsageError:
+        raise
     except (TypeError, ValueError) as e:
-        raise ClapError(f"bad {cls.__name__} value: {e}") from None
+        raise UsageError(f"bad {cls.__name__} value: {e}") from None
 
 
 def config_dict(config) -> dict:

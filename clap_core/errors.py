@@ -1,14 +1,16 @@
-"""Errors a user can cause. The CLI turns each into one clear message and a non-zero exit."""
+"""Errors a user can cause. The CLI turns each into one clear message and a non-zero exit: 2 for a usage
+error (the command as typed, or its config file, cannot be run), 1 for a failure while running."""
 
 
 class ClapError(Exception):
-    """A problem with the user's input (unknown task, missing file, bad value, corrupt data)."""
+    """A problem a user can act on (corrupt data, a failure while running): exit code 1."""
 
     exit_code = 1
 
 
-class UsageError(ClapError):
-    """A bad command line or config value: the user asked for something that cannot be done (exit status 2)."""
+class UsageError(ClapError, ValueError):
+    """The input itself is wrong (a bad value, an unknown name, an output path that cannot be written): exit
+    code 2, and nothing has been written. Also a ValueError, for code that builds configs directly."""
 
     exit_code = 2
 

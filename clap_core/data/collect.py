@@ -1,19 +1,21 @@
 """`clap collect`: expert demonstrations of the chosen variations (or, with `object_scenes`, object-position
 scenes), several worker processes each with its own PyBullet client. Rerunning the same command resumes:
-settled (variation, seed) pairs are skipped."""
+settled (variation, seed) pairs are skipped, after a check of the kept records' files: a damaged one
+(missing, truncated, unreadable) is reported by name, dropped from the index and recorded again."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 from ..config import config_dict
-from ..errors import SceneError
+from ..errors import SceneError, UsageError
 from ..parallel import run_jobs
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import select_variations
+from ..validation import check_at_least, check_seed, check_selection, parse_level, prepare_output_dir
 from .dataset import Dataset
 from .episode import episode_filename, write_episode
 from .object_scenes import object_scene_filename, record_object_scene, write_object_scene
@@ -22,8 +24,8 @@ from .recording import RecordingConfig, record_expert_episode
 
 @dataclass(frozen=True)
 class CollectConfig:
-    level: str = "train"
-    tasks: tuple[str, ...] = ()  # empty: every variation of the level
+    level: str | None = None  # train | l1..l4 (also 1..4); exclusive with tasks; neither: train
+    tasks: tuple[str, ...] = ()  # the variations (ids or task names); empty: every variation of the level
     episodes_per_variation: int = 20
     seed: int = 0  # episode i of a variation uses seed + i (GemBench: training data from seed 0)
     workers: int = 1
@@ -42,18 +44,17 @@ class CollectConfig:
         return self.object_scenes or self.episodes_per_variation
 
     def __post_init__(self):
-        if self.episodes_per_variation < 1:
-            raise ValueError("episodes_per_variation must be at least 1")
-        if self.workers < 1:
-            raise ValueError("workers must be at least 1")
-        if not 16 <= self.image_size <= 1024:
-            raise ValueError("image_size must be between 16 and 1024")
-        if self.object_scenes < 0:
-            raise ValueError("object_scenes must be >= 0")
-        if self.followup_observations < 0:
-            raise ValueError("followup_observations must be >= 0")
         object.__setattr__(self, "tasks", tuple(self.tasks))
         object.__setattr__(self, "cameras", tuple(self.cameras))
+        check_selection(self.level, self.tasks)
+        if self.level is not None or not self.tasks:
+            object.__setattr__(self, "level", parse_level(self.level or "train"))
+        check_seed(self.seed)
+        for name, low in (("episodes_per_variation", 1), ("workers", 1), ("object_scenes", 0),
+                          ("followup_observations", 0)):
+            check_at_least(name, getattr(self, name), low)
+        if not 16 <= self.image_size <= 1024:
+            raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
 
 
 @dataclass(frozen=True)
@@ -76,14 +77,16 @@ def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
             scene = record_object_scene(env, seed)
         except SceneError as e:
             return EpisodeOutcome(variation, seed, False, f"scene_error: {e}"), None
-        write_object_scene(Path(root) / object_scene_filename(variation, seed), scene)
-        return EpisodeOutcome(variation, seed, True), Dataset.object_scene_row(scene)
+        path = Path(root) / object_scene_filename(variation, seed)
+        write_object_scene(path, scene)
+        return EpisodeOutcome(variation, seed, True), Dataset.object_scene_row(scene) | {"bytes": path.stat().st_size}
     rec = RecordingConfig(config.followup_observations, config.followup_interval_s)
     episode, reason = record_expert_episode(env, seed, rec)
     if episode is None:
         return EpisodeOutcome(variation, seed, False, reason), None
-    write_episode(Path(root) / episode_filename(variation, seed), episode)
-    return EpisodeOutcome(variation, seed, True), Dataset.episode_row(episode)
+    path = Path(root) / episode_filename(variation, seed)
+    write_episode(path, episode)
+    return EpisodeOutcome(variation, seed, True), Dataset.episode_row(episode) | {"bytes": path.stat().st_size}
 
 
 def plan_jobs(dataset: Dataset, config: CollectConfig) -> list[tuple[str, int]]:
@@ -92,11 +95,17 @@ def plan_jobs(dataset: Dataset, config: CollectConfig) -> list[tuple[str, int]]:
             if (v, config.seed + i) not in done]
 
 
-def collect(out_dir: Path, config: CollectConfig) -> tuple[int, Iterator[EpisodeOutcome]]:
+def collect(out_dir: Path, config: CollectConfig, on_damaged: Callable[[str, str], None] | None = None
+            ) -> tuple[int, Iterator[EpisodeOutcome]]:
     """The number of episodes (or scenes) still to record and an iterator over their outcomes as they
-    finish (each is on disk and in the index when yielded)."""
+    finish (each is on disk and in the index when yielded). Kept records found damaged are queued again,
+    each reported to `on_damaged(file, why)` first."""
     variations = select_variations(config.level, config.tasks)  # validate names before touching the disk
+    prepare_output_dir(out_dir, "dataset folder")
     dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
+    for file, why in dataset.drop_damaged(config.kind):
+        if on_damaged is not None:
+            on_damaged(file, why)
     jobs = plan_jobs(dataset, config)
 
     def run() -> Iterator[EpisodeOutcome]:

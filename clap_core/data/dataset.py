@@ -1,7 +1,7 @@
 """A dataset folder:
 
     meta.json              format version, the resolved config of each collection kind that wrote here
-    episodes.jsonl         one line per kept expert episode          (files under episodes/)
+    episodes.jsonl         one line per kept expert episode          (files under episodes/, with their size)
     failed.jsonl           seeds that gave no record (expert failure, unbuildable scene), with the kind and reason
     object_scenes.jsonl    one line per object-position scene        (files under object_scenes/)
 """
@@ -13,8 +13,8 @@ import os
 from pathlib import Path
 from typing import Iterator
 
-from ..errors import ClapError, CorruptDataError
-from .archive import FORMAT_VERSION
+from ..errors import CorruptDataError, UsageError
+from .archive import FORMAT_VERSION, read_archive
 from .episode import Episode, episode_filename, read_episode
 from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
 
@@ -62,7 +62,7 @@ class Dataset:
         meta = ds.meta() if meta_path.exists() else {"format_version": FORMAT_VERSION, "configs": {}}
         for other in meta["configs"].values():
             if any(other.get(k) != config.get(k) for k in CAMERA_SETTINGS):
-                raise ClapError(f"{ds.root} holds data collected with other camera settings "
+                raise UsageError(f"{ds.root} holds data collected with other camera settings "
                                 f"({other.get('image_size')} px, {other.get('cameras')}); use another folder")
         if kind not in meta["configs"]:
             meta["configs"][kind] = config
@@ -70,10 +70,26 @@ class Dataset:
             write_json_atomic(meta_path, meta)
         return ds
 
+    @classmethod
+    def open(cls, root: Path | str, kind: str = "episodes") -> tuple["Dataset", list[dict]]:
+        """An existing dataset and its index rows of `kind`, for the classes that read one: a folder that
+        does not exist, is no dataset or holds no such records is a UsageError saying so."""
+        ds, what = cls(root), kind.replace("_", "-")
+        if not ds.root.is_dir():
+            state = "is not a folder" if ds.root.exists() else "does not exist"
+            raise UsageError(f"dataset folder {ds.root} {state} (`clap collect {ds.root}` records one)")
+        ds.meta()
+        rows = ds.index(kind)
+        if not rows:
+            how = " --object-scenes N" if kind == "object_scenes" else ""
+            raise UsageError(f"dataset {ds.root} holds no {what.replace('-', ' ')} yet "
+                             f"(`clap collect {ds.root}{how}` records them)")
+        return ds, rows
+
     def meta(self) -> dict:
         path = self.root / META
         if not path.exists():
-            raise ClapError(f"{self.root} is not a clap dataset (no {META})")
+            raise UsageError(f"{self.root} is not a clap dataset (no {META})")
         try:
             meta = json.loads(path.read_text())
         except json.JSONDecodeError:
@@ -89,10 +105,43 @@ class Dataset:
         return [r for r in _read_jsonl(self.root / FAILED) if r.get("kind", "episodes") == kind]
 
     def done(self, kind: str = "episodes") -> set[tuple[str, int]]:
-        """(variation id, seed) pairs already settled: records whose file exists, and failures (the expert's,
-        or a scene the task cannot lay out; both are deterministic for the seed)."""
-        kept = {(r["id"], r["seed"]) for r in self.index(kind) if (self.root / r["file"]).exists()}
+        """(variation id, seed) pairs already settled: indexed records (`drop_damaged` first removes those
+        whose file is damaged), and failures (the expert's, or a scene the task cannot lay out; both are
+        deterministic for the seed)."""
+        kept = {(r["id"], r["seed"]) for r in self.index(kind)}
         return kept | {(r["id"], r["seed"]) for r in self.failures(kind)}
+
+    def damage(self, row: dict, kind: str = "episodes") -> str | None:
+        """Why an indexed record's file cannot be trusted (None if it can): missing, not the size it was
+        written with (truncated or appended to), or no readable archive (its directory or header is
+        damaged). Cheap: nothing is decompressed but the header; damage inside an array with the size
+        intact shows when the array is read, as a CorruptDataError naming the file."""
+        path = self.root / row["file"]
+        if not path.exists():
+            return "missing"
+        size = path.stat().st_size
+        if "bytes" in row and size != row["bytes"]:
+            return f"{size} bytes, written with {row['bytes']}"
+        try:
+            read_archive(path, kind.rstrip("s").replace("_", " "), lambda name: False)
+        except CorruptDataError as e:
+            return str(e)
+        return None
+
+    def drop_damaged(self, kind: str = "episodes") -> list[tuple[str, str]]:
+        """Remove the records whose file is damaged from the index (rewritten atomically) and delete their
+        files, so that they are recorded again; returns (file, why) for each."""
+        rows = self.index(kind)
+        damaged = [(row, why) for row in rows if (why := self.damage(row, kind)) is not None]
+        if damaged:
+            bad = {row["file"] for row, _ in damaged}
+            lines = "".join(json.dumps(row) + "\n" for row in rows if row["file"] not in bad)
+            tmp = self.root / f".{INDEX[kind]}.{os.getpid()}.tmp"
+            tmp.write_text(lines)
+            os.replace(tmp, self.root / INDEX[kind])
+            for name in bad:
+                (self.root / name).unlink(missing_ok=True)
+        return [(row["file"], why) for row, why in damaged]
 
     @staticmethod
     def episode_row(episode: Episode) -> dict:

@@ -21,8 +21,8 @@ class ObjectPositionDataset(torch.utils.data.Dataset):
 
     def __init__(self, root: Path | str, geometry: ViewGeometry | None = None, cache: Path | str | None = None,
                  files: Iterable[str] | None = None):
-        self.dataset, self.geometry = Dataset(root), geometry or ViewGeometry()
-        self.rows = self.dataset.index("object_scenes")
+        self.dataset, self.rows = Dataset.open(root, "object_scenes")
+        self.geometry = geometry or ViewGeometry()
         if files is not None:
             chosen = set(files)
             self.rows = [row for row in self.rows if row["file"] in chosen]

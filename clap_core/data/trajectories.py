@@ -71,10 +71,10 @@ class TrajectoryDataset(torch.utils.data.Dataset):
 
     def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig(), cache: Path | str | None = None,
                  files: Iterable[str] | None = None):
-        self.dataset, self.config, self.epoch = Dataset(root), config, 0
+        self.dataset, rows = Dataset.open(root, "episodes")
+        self.config, self.epoch = config, 0
         self.refs: list[_Ref] = []
         self.episodes: dict[str, Episode] = {}
-        rows = self.dataset.index()
         if files is not None:
             chosen = set(files)
             rows = [row for row in rows if row["file"] in chosen]

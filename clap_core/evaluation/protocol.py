@@ -15,7 +15,8 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from ..config import config_dict
-from ..errors import ClapError
+from ..errors import UsageError
+from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
 from ..policy.registry import POLICIES, make_policy
 from ..sim.cameras import CameraConfig
@@ -30,8 +31,8 @@ RESULTS, CONFIG = "results.jsonl", "config.json"
 
 @dataclass(frozen=True)
 class EvalConfig:
-    level: str = "train"
-    tasks: tuple[str, ...] = ()  # empty: every variation of the level
+    level: str | None = None  # train | l1..l4 (also 1..4); exclusive with tasks; neither: train
+    tasks: tuple[str, ...] = ()  # the variations (ids or task names); empty: every variation of the level
     policy: str = "expert"
     seeds: tuple[int, ...] = (200, 300, 400, 500, 600)
     episodes: int = 20
@@ -42,15 +43,16 @@ class EvalConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "tasks", tuple(self.tasks))
-        object.__setattr__(self, "seeds", tuple(int(s) for s in self.seeds))
+        object.__setattr__(self, "seeds", check_seeds(self.seeds))
+        check_selection(self.level, self.tasks)
+        if self.level is not None or not self.tasks:
+            object.__setattr__(self, "level", parse_level(self.level or "train"))
         if self.policy not in POLICIES:
-            raise ValueError(f"unknown policy {self.policy!r}; available: {', '.join(POLICIES)}")
-        for name, value, low in (("episodes", self.episodes, 1), ("max_steps", self.max_steps, 1),
-                                 ("workers", self.workers, 1), ("videos", self.videos, 0)):
-            if value < low:
-                raise ValueError(f"{name} must be at least {low}")
-        if not self.seeds:
-            raise ValueError("at least one seed is needed")
+            raise UsageError(f"unknown policy {self.policy!r}; available: {', '.join(POLICIES)}")
+        for name, low in (("episodes", 1), ("max_steps", 1), ("workers", 1), ("videos", 0)):
+            check_at_least(name, getattr(self, name), low)
+        if not 16 <= self.image_size <= 1024:
+            raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
 
 
 def scene_seed(seed: int, episode: int) -> int:
@@ -106,14 +108,14 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
     when that unit became complete and was appended to results.jsonl, else None)."""
     out_dir = Path(out_dir)
     variations = select_variations(config.level, config.tasks)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    prepare_output_dir(out_dir, "results folder")
     saved = out_dir / CONFIG
     resolved = config_dict(config) | {"variations": variations}
     if saved.exists():
         previous = json.loads(saved.read_text())
         if {k: previous.get(k) for k in ("policy", "episodes", "max_steps", "image_size")} != \
                 {k: resolved[k] for k in ("policy", "episodes", "max_steps", "image_size")}:
-            raise ClapError(f"{out_dir} holds an evaluation with other settings ({saved}); use another --out")
+            raise UsageError(f"{out_dir} holds an evaluation with other settings ({saved}); use another --out")
     tmp = saved.with_name(f".{saved.name}.tmp")
     tmp.write_text(json.dumps(resolved, indent=2))
     os.replace(tmp, saved)

@@ -1,4 +1,6 @@
-"""MP4 videos of episodes from a camera sampled during motion (every few physics steps)."""
+"""MP4 videos of episodes from a camera sampled during motion (every few physics steps). The default
+camera is `overview`, which sees the arm and the robot-facing side of the objects (drawer fronts,
+handles); any camera of `clap_core.sim.cameras.STATIC_CAMERAS` can be chosen."""
 
 from __future__ import annotations
 
@@ -8,14 +10,15 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 
-from ..sim.cameras import CameraConfig, Cameras
+from ..errors import ClapError
+from ..sim.cameras import VIDEO_CAMERA, CameraConfig, Cameras
 from ..tasks.env import TaskEnv
 
 
 class VideoRecorder:
     """Hooks into the physics loop of `env` and grabs a frame every 1/fps seconds of simulated time."""
 
-    def __init__(self, env: TaskEnv, camera: str = "front", fps: int = 20, size: int = 256):
+    def __init__(self, env: TaskEnv, camera: str = VIDEO_CAMERA, fps: int = 20, size: int = 256):
         self.env, self.camera, self.fps = env, camera, fps
         self.size = size
         self.frames: list[np.ndarray] = []
@@ -37,13 +40,16 @@ class VideoRecorder:
             self.frames.append(self._grab())
 
     def write(self, path: Path) -> None:
-        """Write the mp4 atomically (H.264 through imageio-ffmpeg)."""
+        """Write the video atomically (H.264 through imageio-ffmpeg, in the container the suffix names). A
+        disk that fails while writing is a ClapError (exit code 1)."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         self.frames.append(self._grab())
-        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.mp4")
+        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
             imageio.mimwrite(tmp, self.frames, fps=self.fps, codec="libx264", macro_block_size=16)
             os.replace(tmp, path)
+        except OSError as e:
+            raise ClapError(f"could not write the video {path}: {e}") from None
         finally:
             tmp.unlink(missing_ok=True)

@@ -1,4 +1,8 @@
+import os
+from pathlib import Path
+
 import imageio.v2 as imageio
+import pytest
 from typer.testing import CliRunner
 
 from clap_cli.main import app
@@ -20,10 +24,82 @@ def test_tasks_lists_the_training_level():
     assert "(train: 31)" in result.output and "put_money_in_safe+1" in result.output
 
 
-def test_unknown_task_exits_2_with_suggestions():
-    result = runner.invoke(app, ["rollout", "--task", "opne drawer"])
-    assert result.exit_code == 2
-    assert "did you mean" in result.output and "Traceback" not in result.output
+@pytest.mark.parametrize("form", ["3", "l3", "L3"])
+def test_tasks_takes_every_form_of_a_level(form):
+    result = runner.invoke(app, ["tasks", "--level", form], terminal_width=200)
+    assert result.exit_code == 0, result.output
+    assert "(l3: " in result.output
+
+
+def tree(root: Path) -> set[str]:
+    return {str(p.relative_to(root)) for p in root.rglob("*")}
+
+
+# Each row: a bad invocation, its exit code, and a piece of its one-line message. {tmp} is a scratch folder
+# (the working directory), {file} a plain file in it, {yaml_*} config files in it.
+BAD_INVOCATIONS = [
+    (["rollout", "--task", "push_button+0", "--seed", "-5"], 2, "--seed must be >= 0"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--seed", "-3"], 2, "seed must be >= 0"),
+    (["evaluate", "--tasks", "push_button+0", "--seeds", "-200"], 2, "--seeds must be >= 0"),
+    (["collect", "/proc/x", "--tasks", "push_button+4"], 2, "dataset folder /proc/x cannot be written"),
+    (["collect", "{file}/ds", "--tasks", "push_button+4"], 2, "not a folder"),
+    (["collect", "{file}", "--tasks", "push_button+4"], 2, "exists and is not a folder"),
+    (["evaluate", "--tasks", "push_button+0", "--out", "/proc/x"], 2, "results folder /proc/x cannot be written"),
+    (["evaluate", "--tasks", "push_button+0", "--out", "{file}/out"], 2, "not a folder"),
+    (["rollout", "--task", "push_button+0", "--render", "/proc/x/v.mp4"], 2, "--render folder /proc/x cannot"),
+    (["rollout", "--task", "push_button+0", "--render", "{file}/v.mp4"], 2, "not a folder"),
+    (["rollout", "--task", "push_button+0", "--render", "{tmp}/v.txt"], 2, "a video file name ends in .mp4"),
+    (["rollout", "--task", "push_button+0", "--render", "{tmp}/video"], 2, "a video file name ends in .mp4"),
+    (["collect", "{tmp}/ds", "--tasks", ""], 2, "--tasks names no variation"),
+    (["collect", "{tmp}/ds", "--tasks", " , "], 2, "--tasks names no variation"),
+    (["evaluate", "--tasks", ""], 2, "--tasks names no variation"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--level", "train"], 2, "--tasks and --level are exclusive"),
+    (["evaluate", "--tasks", "push_button+0", "--level", "3"], 2, "--tasks and --level are exclusive"),
+    (["evaluate", "--tasks", "push_button+0", "--seeds", ""], 2, "--seeds takes integers"),
+    (["evaluate", "--tasks", "push_button+0", "--seeds", "200,200"], 2, "--seeds lists 200 more than once"),
+    (["evaluate", "--tasks", "push_button+0", "--seeds", "200,,300"], 2, "--seeds takes integers"),
+    (["evaluate", "--tasks", "push_button+0", "--seeds", "two"], 2, "--seeds takes integers"),
+    (["tasks", "--level", "5"], 2, "unknown level '5'; a level is 1..4, l1..l4 or train"),
+    (["collect", "{tmp}/ds", "--level", "l0"], 2, "unknown level 'l0'"),
+    (["evaluate", "--level", "test"], 2, "unknown level 'test'"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--workers", "0"], 2, "workers must be an integer >= 1"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--episodes-per-variation", "0"], 2,
+     "episodes_per_variation must be an integer >= 1"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--image-size", "8"], 2, "image_size must be between"),
+    (["collect", "{tmp}/ds", "--config", "{tmp}/missing.yaml"], 2, "does not exist"),
+    (["collect", "{tmp}/ds", "--config", "{yaml_unknown}"], 2, "unknown config field(s) bogus"),
+    (["collect", "{tmp}/ds", "--config", "{yaml_seed}"], 2, "seed must be >= 0"),
+    (["collect", "{tmp}/ds", "--config", "{yaml_broken}"], 2, "is not valid YAML"),
+    (["evaluate", "--tasks", "push_button+0", "--policy", "oracle"], 2, "unknown policy 'oracle'"),
+    (["evaluate", "--tasks", "push_button+0", "--episodes", "0"], 2, "episodes must be an integer >= 1"),
+    (["rollout", "--task", "opne drawer"], 2, "did you mean"),
+    (["rollout", "--task", "push_button+0", "--camera", "ceiling"], 2, "unknown camera 'ceiling'"),
+    (["rollout", "--task", "push_button+0", "--policy", "oracle"], 2, "unknown policy 'oracle'"),
+    (["rollout", "--task", "push_button+0", "--fps", "0", "--render", "{tmp}/v.mp4"], 2, "Invalid value for '--fps'"),
+    (["rollout", "--task", "push_button+0", "--seed", "x"], 2, "Invalid value for '--seed'"),
+    (["rollout"], 2, "Missing option '--task'"),
+    (["collect", "{tmp}/ds", "--bogus"], 2, "No such option: --bogus"),
+]
+
+
+@pytest.mark.parametrize("args, code, message", BAD_INVOCATIONS, ids=[" ".join(a) for a, _, _ in BAD_INVOCATIONS])
+def test_bad_invocation_is_one_line_and_writes_nothing(tmp_path, monkeypatch, args, code, message):
+    monkeypatch.chdir(tmp_path)  # evaluate's default results folder is relative
+    files = {"file": "not a folder\n", "yaml_unknown": "bogus: 3\n", "yaml_seed": "seed: -1\n",
+             "yaml_broken": "seed: [1,\n  level: {\n"}
+    paths = {name: tmp_path / (name + (".yaml" if name.startswith("yaml") else "")) for name in files}
+    for name, text in files.items():
+        paths[name].write_text(text)
+    before = tree(tmp_path)
+    args = [a.format(tmp=tmp_path, **paths) for a in args]
+    result = runner.invoke(app, args, terminal_width=60)
+    assert result.exit_code == code, result.output
+    assert result.stdout == ""
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], result.stderr
+    assert "Traceback" not in result.output
+    assert tree(tmp_path) == before
+    assert not os.path.exists("/proc/x")
 
 
 def test_rollout_expert_writes_video(tmp_path):
@@ -31,38 +107,38 @@ def test_rollout_expert_writes_video(tmp_path):
     result = runner.invoke(app, ["rollout", "--task", "push the maroon button", "--seed", "3", "--render", str(video),
                                  "--video-size", "64", "--fps", "10"])
     assert result.exit_code == 0, result.output
-    assert "success" in result.output and "press the maroon button down" in result.output
+    assert "success" in result.output and "maroon" in result.output
     frames = imageio.mimread(video)
     assert len(frames) > 5 and frames[0].shape == (64, 64, 3)
     assert any((f != frames[0]).any() for f in frames[1:])  # sampled during motion, the arm moves
 
 
-def test_collect_command_and_bad_values(tmp_path):
+def test_collect_command_and_resume_rerecords_damaged_episodes(tmp_path):
     out = tmp_path / "ds"
-    result = runner.invoke(app, ["collect", str(out), "--tasks", "push_button+4", "--episodes-per-variation", "1",
-                                 "--image-size", "32", "--followup-observations", "1"])
+    command = ["collect", str(out), "--tasks", "push_button+4", "--episodes-per-variation", "3", "--image-size", "32",
+               "--followup-observations", "1"]
+    result = runner.invoke(app, command)
     assert result.exit_code == 0, result.output
-    assert len(Dataset(out)) == 1
-    bad = runner.invoke(app, ["collect", str(tmp_path / "x"), "--tasks", "push_button+4", "--workers", "0"])
-    assert bad.exit_code == 1 and "workers must be at least 1" in bad.output
-    assert not (tmp_path / "x").exists()  # nothing half-written
-
-
-def test_config_file_with_unknown_field_is_refused(tmp_path):
-    cfg = tmp_path / "c.yaml"
-    cfg.write_text("episodes_per_variation: 1\nbogus: 3\n")
-    result = runner.invoke(app, ["collect", str(tmp_path / "ds"), "--config", str(cfg)])
-    assert result.exit_code == 1 and "unknown config field(s) bogus" in result.output
+    dataset = Dataset(out)
+    assert len(dataset) == 3
+    truncated, garbled, intact = (out / row["file"] for row in dataset.index())
+    truncated.write_bytes(truncated.read_bytes()[:-100])  # as by a full disk or a killed copy
+    garbled.write_bytes(bytes(garbled.stat().st_size))  # the right size, no archive
+    intact_time = intact.stat().st_mtime_ns
+    result = runner.invoke(app, command)
+    assert result.exit_code == 0, result.output
+    report = [line for line in result.stdout.splitlines() if line.startswith("damaged ")]
+    assert len(report) == 2 and all("recording it again" in line for line in report)
+    assert str(truncated.relative_to(out)) in report[0] and "written with" in report[0]
+    assert str(garbled.relative_to(out)) in report[1] and "corrupt or truncated" in report[1]
+    assert "2 new episodes kept" in result.stdout
+    assert sorted(r["seed"] for r in dataset.index()) == [0, 1, 2]
+    assert all(dataset.damage(row) is None for row in dataset.index())
+    assert intact.stat().st_mtime_ns == intact_time  # the intact episode was not recorded again
+    assert len(list(dataset.episodes())) == 3
 
 
 def test_later_subcommands_say_so_and_fail():
     for name in ("finetune-planner", "train-actor"):
         result = runner.invoke(app, [name])
         assert result.exit_code == 1 and "not implemented yet" in result.output
-
-
-def test_rollout_refuses_bad_video_settings(tmp_path):
-    result = runner.invoke(app, ["rollout", "--task", "push_button+0", "--fps", "0", "--render", str(tmp_path / "v.mp4")])
-    assert result.exit_code == 2 and not (tmp_path / "v.mp4").exists()
-    result = runner.invoke(app, ["rollout", "--task", "push_button+0", "--camera", "ceiling"])
-    assert result.exit_code == 1 and "unknown camera 'ceiling'" in result.output

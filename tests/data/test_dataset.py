@@ -8,7 +8,9 @@ import pytest
 from clap_core.data.collect import CollectConfig, collect
 from clap_core.data.dataset import Dataset
 from clap_core.data.episode import read_episode
-from clap_core.errors import ClapError, CorruptDataError
+from clap_core.data.object_positions import ObjectPositionDataset
+from clap_core.data.trajectories import TrajectoryDataset
+from clap_core.errors import ClapError, CorruptDataError, UsageError
 
 CONFIG = CollectConfig(tasks=("push_button+0", "pick_and_lift+2"), episodes_per_variation=2, image_size=32,
                        followup_observations=2)
@@ -95,3 +97,16 @@ def test_same_seed_same_episode_in_a_fresh_process(dataset, tmp_path):
     np.testing.assert_array_equal(fresh["actions"], np.stack([k.action.to_array() for k in stored.keyframes]))
     for name, array in stored.observations.items():
         np.testing.assert_array_equal(fresh[name], array, err_msg=name)
+
+
+@pytest.mark.parametrize("cls, kind", [(TrajectoryDataset, "episodes"), (ObjectPositionDataset, "object_scenes")])
+def test_dataset_classes_refuse_a_missing_or_empty_folder(tmp_path, cls, kind):
+    with pytest.raises(UsageError, match="does not exist"):
+        cls(tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(UsageError, match="is not a clap dataset"):
+        cls(tmp_path / "empty")
+    Dataset.create(tmp_path / "started", kind, {"image_size": 64, "cameras": ["front"]})  # meta.json, no records
+    with pytest.raises(UsageError, match=f"holds no {kind.replace('_', ' ')} yet"):
+        cls(tmp_path / "started")
+    assert UsageError.exit_code == 2

@@ -84,4 +84,4 @@ def test_cli_evaluate_writes_results_summary_plot_and_videos(tmp_path):
     assert len(list((out / "videos").rglob("*.mp4"))) == 1
     assert json.loads((out / "config.json").read_text())["seeds"] == [200]
     bad = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--seeds", "2x"])
-    assert bad.exit_code == 1 and "--seeds takes integers" in bad.output
+    assert bad.exit_code == 2 and "--seeds takes integers" in bad.output  # a usage error

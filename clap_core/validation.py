@@ -1,0 +1,129 @@
+"""Checks and parsers for what a user types or writes in a config file, shared by every command and config.
+
+Each raises `UsageError` (exit code 2) with one line that names the option and the value, and none writes
+anything: a command validates all of its input, then `prepare_output_dir` creates its folders, then work
+starts. Configs call the value checks in `__post_init__`, so a YAML file is held to the same rules as flags.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Iterable, Sequence
+
+from .errors import UsageError
+
+LEVEL_FORMS = "1..4, l1..l4 or train"
+VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")  # containers imageio-ffmpeg writes H.264 into
+
+
+def parse_level(value: str | int) -> str:
+    """GemBench level as the registry names it: "train", or "l1".."l4" from `3`, "3", "L3", "l3"."""
+    text = str(value).strip().lower()
+    if text == "train":
+        return text
+    number = text[1:] if text.startswith("l") else text
+    if number in ("1", "2", "3", "4"):
+        return f"l{number}"
+    raise UsageError(f"unknown level {value!r}; a level is {LEVEL_FORMS}")
+
+
+def parse_names(values: Sequence[str] | None, option: str = "--tasks") -> tuple[str, ...] | None:
+    """`--tasks a,b --tasks c` -> (a, b, c); None when the option was not given. Given but naming nothing
+    (`--tasks ""`, `--tasks ,`) is an error rather than "everything"."""
+    if values is None:
+        return None
+    names = tuple(n.strip() for v in values for n in str(v).split(",") if n.strip())
+    if not names:
+        raise UsageError(f"{option} names no variation; give variation ids or task names, comma separated")
+    return names
+
+
+def check_seed(value: int, name: str = "seed") -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise UsageError(f"{name} must be an integer, got {value!r}")
+    if value < 0:
+        raise UsageError(f"{name} must be >= 0 (a simulator seed), got {value}")
+    return value
+
+
+def check_seeds(values: Iterable[int], name: str = "seeds") -> tuple[int, ...]:
+    """A non-empty list of distinct non-negative integer seeds."""
+    seeds = tuple(check_seed(v, f"each of {name}") for v in values)
+    if not seeds:
+        raise UsageError(f"{name} needs at least one seed")
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise UsageError(f"{name} lists {', '.join(map(str, repeated))} more than once")
+    return seeds
+
+
+def parse_seed_list(text: str | None, option: str = "--seeds") -> tuple[int, ...] | None:
+    """"200,300" -> (200, 300); None when the option was not given."""
+    if text is None:
+        return None
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        seeds = [int(p) for p in parts]
+    except ValueError:
+        raise UsageError(f"{option} takes integers separated by commas, got {text!r}") from None
+    return check_seeds(seeds, option)
+
+
+def check_selection(level: str | None, tasks: Sequence[str] | None) -> None:
+    """--level and --tasks both say what to run: refused together rather than one silently ignored."""
+    if level is not None and tasks:
+        raise UsageError("--tasks and --level are exclusive: --tasks names the variations itself "
+                         "(use `clap tasks --level N` to list a level's variations)")
+
+
+def check_at_least(name: str, value: int, low: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise UsageError(f"{name} must be an integer >= {low}, got {value!r}")
+
+
+def _nearest_existing(path: Path) -> Path:
+    path = path.absolute()
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_output_dir(path: Path | str, what: str = "output folder") -> Path:
+    """Refuse a folder that cannot be created or written, before anything is written: an existing
+    non-folder, a path through a file, a place the user or the filesystem does not let us write (checked
+    by creating an anonymous temporary file in the nearest existing folder: nothing stays behind)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{what} {path} exists and is not a folder")
+    base = _nearest_existing(path)
+    if not base.is_dir():
+        raise UsageError(f"{what} {path} cannot be created: {base} is a file, not a folder")
+    try:
+        with tempfile.TemporaryFile(dir=base):
+            pass
+    except OSError as e:
+        raise UsageError(f"{what} {path} cannot be written ({base}: {e.strerror or e})") from None
+    return path
+
+
+def prepare_output_dir(path: Path | str, what: str = "output folder") -> Path:
+    """`check_output_dir`, then create it (with its parents)."""
+    path = check_output_dir(path, what)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"{what} {path} cannot be created ({e.strerror or e})") from None
+    return path
+
+
+def check_video_path(path: Path | str, option: str = "--render") -> Path:
+    """A video file to write: a known container suffix, not a folder, in a folder that can be written."""
+    path = Path(path)
+    if path.suffix.lower() not in VIDEO_SUFFIXES:
+        raise UsageError(f"{option} {path}: a video file name ends in {', '.join(VIDEO_SUFFIXES)}")
+    if path.is_dir():
+        raise UsageError(f"{option} {path} is a folder; give a file name")
+    check_output_dir(path.parent, f"{option} folder")
+    return path
+
