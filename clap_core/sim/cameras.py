@@ -3,6 +3,15 @@
 Depth is metric (from the OpenGL z-buffer), segmentation keeps both the object id and the link id,
 and every camera exposes its intrinsics (pinhole K) and extrinsics (camera-to-world, OpenCV axes:
 x right, y down, z forward), so that pixels unproject to world points.
+
+Pixel convention of the stored intrinsics: pixel (column j, row i) covers [j, j+1) x [i, i+1) and its
+value is the scene seen through (j + 0.5, i + 0.5), so `K^-1 [j + 0.5, i + 0.5, 1]` is the pixel's ray.
+The renderers do not all sample there: PyBullet's CPU renderer (ER_TINY_RENDERER) rasterises at integer
+coordinates of an image it then flips upside down, so its pixel (j, i) shows the ideal pinhole's point
+(j, i + 1). Measured by casting rays (p.rayTestBatch) through the unprojected points of a tilted box, 256 px
+front and shoulder cameras: median distance to the ray's hit 0.004-0.005 mm with (j, i + 1), 0.27-0.83 mm
+with the pixel centre; the table's points lie 0.003 mm from its height instead of 1.1-1.2 mm. The intrinsics absorb each renderer's sampling point into the principal point, so every
+consumer of the frames (fusion, unprojection) stays renderer-agnostic.
 """
 
 from __future__ import annotations
@@ -17,6 +26,14 @@ from .world import World
 
 CAMERA_NAMES = ("front", "left_shoulder", "right_shoulder", "wrist")
 NEAR, FAR = 0.01, 4.0
+
+# Where each renderer samples pixel (j, i), as (j, i) + offset in the ideal pinhole image (principal point
+# at the image centre). "tiny" (ER_TINY_RENDERER, what `Cameras` renders with): measured, see the module
+# docstring. "egl" (ER_BULLET_HARDWARE_OPENGL through the EGL plugin): the OpenGL pixel centre, measured
+# only on Mesa's llvmpipe, whose 16-bit depth buffer limits the measurement to about +-0.15 px; unverified
+# on GPU drivers. tests/sim/test_cameras.py checks both. (Rendering with EGL would need the World to load
+# the plugin before it creates any body: the plugin does not see bodies created before it.)
+SAMPLE_OFFSETS = {"tiny": (0.0, 1.0), "egl": (0.5, 0.5)}
 
 
 @dataclass(frozen=True)
@@ -34,7 +51,12 @@ STATIC_CAMERAS = {
     "left_shoulder": CameraSpec("left_shoulder", eye=(-0.05, 0.60, 1.60), target=(0.35, -0.05, 0.80)),
     "right_shoulder": CameraSpec("right_shoulder", eye=(-0.05, -0.60, 1.60), target=(0.35, 0.05, 0.80)),
     "wrist": CameraSpec("wrist", fov_deg=60.0, mounted_on_hand=True),
+    # Not an observation camera: the videos' default. From the robot's left, above the table's edge, it
+    # sees the arm and the side of the objects that face the robot (drawer fronts, handles, doors), which
+    # the front camera, facing the robot from behind the objects, does not.
+    "overview": CameraSpec("overview", eye=(-0.10, 1.20, 1.80), target=(0.20, 0.0, 0.85), fov_deg=55.0),
 }
+VIDEO_CAMERA = "overview"
 
 
 @dataclass(frozen=True)
@@ -72,9 +94,12 @@ def _look_at(eye, target, up) -> np.ndarray:
     return pose
 
 
-def intrinsics_matrix(size: int, fov_deg: float) -> np.ndarray:
+def intrinsics_matrix(size: int, fov_deg: float, renderer: str = "tiny") -> np.ndarray:
+    """Pinhole K of a square image, in the module's pixel convention for `renderer`'s sampling point: a
+    pixel sampled at (j, i) + offset of the ideal image has its ray through (j + 0.5, i + 0.5) of K."""
     f = size / (2.0 * np.tan(np.radians(fov_deg) / 2.0))
-    return np.array([[f, 0.0, size / 2.0], [0.0, f, size / 2.0], [0.0, 0.0, 1.0]])
+    du, dv = SAMPLE_OFFSETS[renderer]
+    return np.array([[f, 0.0, size / 2.0 + 0.5 - du], [0.0, f, size / 2.0 + 0.5 - dv], [0.0, 0.0, 1.0]])
 
 
 class Cameras:
@@ -120,7 +145,8 @@ class Cameras:
 
 
 def unproject(frame: CameraFrame, max_depth: float = FAR - 0.01) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame points (N,3) and their colours (N,3) for every pixel with valid depth."""
+    """World-frame points (N,3) and their colours (N,3) for every pixel with valid depth (pixel rays through
+    (j + 0.5, i + 0.5), the module's convention)."""
     h, w = frame.depth.shape
     v, u = np.mgrid[0:h, 0:w]
     k = frame.intrinsics
