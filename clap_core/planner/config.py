@@ -1,0 +1,102 @@
+"""The planner's training configuration: model, fine-tuning, the data mixture with Table 3's ablation
+switches, generation, and the nested optimiser settings; presets in examples/configs/planner-*.yaml."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import UsageError
+from ..training import OptimConfig, resolve_job_config
+from .prompts import PromptOptions
+
+LEVEL_CHOICES = ("train", "l1", "l2", "l3", "l4")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    model: str = "tiny"  # "tiny" | a Hugging Face id (Qwen/Qwen2.5-VL-3B-Instruct) | a local folder
+    lora_rank: int = 8  # LoRA on the language model: used when starting from pretrained weights
+    lora_alpha: int = 32
+    train_vision: bool = True  # LoRA mode: the vision tower is trained (its merger stays frozen)
+    image_size: int = 224  # px per canonical view (a multiple of 28: 14 px patches merged 2 x 2)
+    # the data mixture: how many passes over each dataset one epoch makes (1: each sample once)
+    trajectory_weight: float = 1.0
+    language_plan_weight: float = 1.0
+    object_position_weight: float = 1.0
+    # Table 3's switches
+    language_plans: bool = True  # language-plan data (round 1)
+    object_positions: bool = True  # object-position data
+    last_step: bool = True  # the previous step instruction is an input
+    reason_plan: bool = True  # two rounds (text-only plan, then the views); False: one round from the task
+    reason_objects: bool = True  # round 2 names the task-related objects and their pixels first
+    # which levels' variations the language plans and the object scenes cover (recorded with every run)
+    plan_levels: tuple[str, ...] = ("train",)
+    object_levels: tuple[str, ...] = ("train",)
+    plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
+    followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
+    augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)
+    view_cache: bool = True  # render views once into DATA_DIR/.planner-cache (needs view_draws)
+    view_draws: int = 4  # fixed pool of augmentation draws per sample, cycled over epochs (what makes it cacheable)
+    val_fraction: float = 0.1  # episodes held out by seed when no validation folder is given
+    val_samples: int = 32  # per kind (step, plan, objects): validation generates, so it is capped
+    max_new_tokens: int = 320
+    temperature: float = 0.7  # for `step(views, sample=True)`
+    top_p: float = 0.9
+    seed: int = 0
+    optim: OptimConfig = field(default_factory=OptimConfig)
+
+    def __post_init__(self):
+        for name in ("plan_levels", "object_levels"):  # YAML and JSON give lists
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        problems = []
+        if self.image_size < 28 or self.image_size % 28:
+            problems.append(f"image_size must be a positive multiple of 28, got {self.image_size}")
+        for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "temperature"):
+            if getattr(self, name) < 0:
+                problems.append(f"{name} must not be negative, got {getattr(self, name)}")
+        for name in ("lora_rank", "lora_alpha", "max_new_tokens", "view_draws"):
+            if getattr(self, name) < 1:
+                problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0 < self.top_p <= 1:
+            problems.append(f"top_p must lie in (0, 1], got {self.top_p}")
+        if not 0 <= self.val_fraction < 1:
+            problems.append(f"val_fraction must lie in [0, 1), got {self.val_fraction}")
+        for name in ("plan_levels", "object_levels"):
+            bad = [lvl for lvl in getattr(self, name) if lvl not in LEVEL_CHOICES]
+            if bad or not getattr(self, name):
+                problems.append(f"{name} lists levels among {', '.join(LEVEL_CHOICES)}, got {list(getattr(self, name))}")
+        if self.language_plans and not self.reason_plan:
+            problems.append("language plans train the plan round, which one-round planning (reason_plan false, "
+                            "--no-reason-plan) never runs: also turn them off (--no-language-plans)")
+        if problems:
+            raise UsageError("; ".join(problems))
+
+    @property
+    def prompt_options(self) -> PromptOptions:
+        return PromptOptions(self.last_step, self.reason_plan, self.reason_objects)
+
+
+# command-line flag -> config field it turns off
+ABLATION_FLAGS = {"no_language_plans": "language_plans", "no_object_positions": "object_positions",
+                  "no_last_step": "last_step", "no_reason_plan": "reason_plan", "no_reason_objects": "reason_objects"}
+
+
+def resolve_planner_config(preset: str | None = "cpu", config: Path | None = None, *, model: str | None = None,
+                           steps: int | None = None, epochs: float | None = None, batch_size: int | None = None,
+                           grad_accum: int | None = None, lr: float | None = None, lora_rank: int | None = None,
+                           lora_alpha: int | None = None, val_every: int | None = None, device: str | None = None,
+                           **ablations: bool) -> PlannerConfig:
+    """Defaults, then the preset (examples/configs/planner-<preset>.yaml), then `config`, then the flags
+    (None: not given). `ablations`: the --no-* flags by their names in ABLATION_FLAGS, True to switch off."""
+    unknown = sorted(set(ablations) - set(ABLATION_FLAGS))
+    if unknown:
+        raise UsageError(f"unknown planner switch(es) {', '.join(unknown)}; known: {', '.join(ABLATION_FLAGS)}")
+    if steps is not None and epochs is not None:
+        raise UsageError("give --steps or --epochs, not both")
+    overrides: dict[str, Any] = {"model": model, "lora_rank": lora_rank, "lora_alpha": lora_alpha}
+    overrides |= {ABLATION_FLAGS[flag]: False for flag, off in ablations.items() if off}
+    optim = {"steps": steps, "epochs": epochs, "batch_size": batch_size, "grad_accum": grad_accum, "lr": lr,
+             "val_every": val_every, "device": device}
+    return resolve_job_config(PlannerConfig, "planner", preset, config, overrides, optim)

@@ -1,0 +1,63 @@
+"""Conversations -> model inputs through the model's own processor and chat template (the same path for
+the tiny and the pretrained model). A training batch is each conversation's prompt, as the processor
+renders it for generation, followed by its answer's tokens and the end-of-turn token; the loss reads
+the answer tokens only, so training sees exactly the token sequence generation produces."""
+
+from __future__ import annotations
+
+import torch
+
+from .model import EOS
+from .prompts import VIEW_NAMES, Conversation
+
+IGNORE = -100
+# per-token inputs of the processor, and the value that pads each
+TOKEN_FIELDS = {"input_ids": None, "attention_mask": 0, "mm_token_type_ids": 0}
+
+
+def view_images(rgb: torch.Tensor) -> list[torch.Tensor]:
+    """(3 views, 3, R, R) RGB in [0, 1] -> the processor's images (uint8, channel-first)."""
+    return list(rgb.mul(255).round_().clamp_(0, 255).to(torch.uint8).unbind(0))
+
+
+class Encoder:
+    def __init__(self, processor):
+        self.processor = processor
+        self.tokenizer = processor.tokenizer
+        self.pad_id = self.tokenizer.pad_token_id
+        self.eos_id = self.tokenizer.convert_tokens_to_ids(EOS)
+
+    def prompt_inputs(self, conversation: Conversation) -> dict[str, torch.Tensor]:
+        """One prompt, ready for `generate` (batch of one)."""
+        content = [{"type": "image"} for _ in VIEW_NAMES] if conversation.images is not None else []
+        messages = [{"role": "user", "content": content + [{"type": "text", "text": conversation.prompt}]}]
+        text = self.processor.apply_chat_template(messages, add_generation_prompt=True, tokenize=False)
+        images = view_images(conversation.images) if conversation.images is not None else None
+        return dict(self.processor(text=[text], images=images, return_tensors="pt"))
+
+    def answer_ids(self, answer: str) -> list[int]:
+        return self.tokenizer(answer, add_special_tokens=False)["input_ids"] + [self.eos_id]
+
+    def training_batch(self, conversations: list[Conversation]) -> dict[str, torch.Tensor]:
+        """Right-padded prompt + answer sequences with labels on the answer tokens; the images of all
+        conversations that have them, in order."""
+        rows, vision = [], {"pixel_values": [], "image_grid_thw": []}
+        for conv in conversations:
+            inputs = self.prompt_inputs(conv)
+            answer = torch.tensor(self.answer_ids(conv.answer))
+            prompt_len = inputs["input_ids"].shape[1]
+            row = {"input_ids": torch.cat([inputs["input_ids"][0], answer]),
+                   "attention_mask": torch.ones(prompt_len + len(answer), dtype=torch.long),
+                   "mm_token_type_ids": torch.cat([inputs["mm_token_type_ids"][0],
+                                                   torch.zeros(len(answer), dtype=inputs["mm_token_type_ids"].dtype)]),
+                   "labels": torch.cat([torch.full((prompt_len,), IGNORE), answer])}
+            rows.append(row)
+            for key in vision:
+                if key in inputs:
+                    vision[key].append(inputs[key])
+        length = max(len(r["input_ids"]) for r in rows)
+        pads = TOKEN_FIELDS | {"input_ids": self.pad_id, "labels": IGNORE}
+        batch = {key: torch.stack([torch.nn.functional.pad(r[key], (0, length - len(r[key])), value=pad)
+                                   for r in rows]) for key, pad in pads.items()}
+        batch |= {key: torch.cat(values) for key, values in vision.items() if values}
+        return batch

@@ -1,0 +1,213 @@
+"""The planner's vision-language model: Qwen2.5-VL with its processor, pretrained (a Hugging Face id or a
+local folder) or tiny (a small configuration of the same class, randomly initialised, with a byte-level
+BPE tokenizer trained here on the project's own text and Qwen's special tokens and chat template), and
+how it is fine-tuned: LoRA on the language model with the vision tower trained and the merger frozen
+(pretrained weights, as the paper), or every weight (the tiny model: LoRA over random weights learns
+little).
+
+Saved layout (`save_planner`): the processor files, and either the whole model (save_pretrained) or the
+peft adapter (adapter_config.json + adapter_model.safetensors, naming the base model) plus the trained
+vision tower in `vision_tower.safetensors`.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import torch
+from safetensors.torch import load_file, save_file
+from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
+
+from ..errors import ClapError, UsageError
+
+TINY = "tiny"
+PAD, EOS = "<|endoftext|>", "<|im_end|>"
+# Qwen2.5-VL's special tokens, in Qwen's order (their ids differ in the tiny vocabulary)
+SPECIAL_TOKENS = [PAD, "<|im_start|>", EOS, "<|object_ref_start|>", "<|object_ref_end|>", "<|box_start|>",
+                  "<|box_end|>", "<|quad_start|>", "<|quad_end|>", "<|vision_start|>", "<|vision_end|>",
+                  "<|vision_pad|>", "<|image_pad|>", "<|video_pad|>"]
+# Qwen2-VL / Qwen2.5-VL's chat template (as shipped with Qwen/Qwen2.5-VL-3B-Instruct)
+QWEN_CHAT_TEMPLATE = (
+    "{% set image_count = namespace(value=0) %}{% set video_count = namespace(value=0) %}"
+    "{% for message in messages %}{% if loop.first and message['role'] != 'system' %}<|im_start|>system\n"
+    "You are a helpful assistant.<|im_end|>\n{% endif %}<|im_start|>{{ message['role'] }}\n"
+    "{% if message['content'] is string %}{{ message['content'] }}<|im_end|>\n{% else %}"
+    "{% for content in message['content'] %}"
+    "{% if content['type'] == 'image' or 'image' in content or 'image_url' in content %}"
+    "{% set image_count.value = image_count.value + 1 %}{% if add_vision_id %}Picture {{ image_count.value }}: "
+    "{% endif %}<|vision_start|><|image_pad|><|vision_end|>"
+    "{% elif content['type'] == 'video' or 'video' in content %}{% set video_count.value = video_count.value + 1 %}"
+    "{% if add_vision_id %}Video {{ video_count.value }}: {% endif %}<|vision_start|><|video_pad|><|vision_end|>"
+    "{% elif 'text' in content %}{{ content['text'] }}{% endif %}{% endfor %}<|im_end|>\n{% endif %}{% endfor %}"
+    "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}")
+TINY_VOCAB = 2048
+VISION_TOWER_FILE = "vision_tower.safetensors"
+# The language model's projections (not the vision blocks', which reuse the MLP names)
+LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
+
+
+def tiny_corpus() -> list[str]:
+    """The text the tiny tokenizer learns its merges from: every implemented variation's instructions and
+    plan steps (all levels: the real model's tokenizer knows every English word too), the prompts' words,
+    JSON punctuation and the digits."""
+    from ..tasks.registry import all_variations, is_implemented, make_task
+    from .prompts import prompt_vocabulary
+
+    lines = prompt_vocabulary()
+    for variation in all_variations():
+        if is_implemented(variation):
+            task = make_task(variation)
+            lines += task.instructions() + list(task.plan().steps)
+    return lines + ['{"":[[0,1],[2,3]],"":""}', "0123456789"]
+
+
+def train_tiny_tokenizer(vocab_size: int = TINY_VOCAB):
+    """A byte-level BPE with digits one per token (pixel numbers stay compositional) and Qwen's special
+    tokens, as a transformers fast tokenizer."""
+    from transformers import PreTrainedTokenizerFast
+
+    tok = Tokenizer(models.BPE())
+    tok.pre_tokenizer = pre_tokenizers.Sequence([pre_tokenizers.Digits(individual_digits=True),
+                                                 pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=True)])
+    tok.decoder = decoders.ByteLevel()
+    trainer = trainers.BpeTrainer(vocab_size=vocab_size, special_tokens=SPECIAL_TOKENS, show_progress=False,
+                                  initial_alphabet=pre_tokenizers.ByteLevel.alphabet())
+    tok.train_from_iterator(tiny_corpus(), trainer)
+    return PreTrainedTokenizerFast(tokenizer_object=tok, eos_token=EOS, pad_token=PAD, unk_token=None,
+                                   additional_special_tokens=SPECIAL_TOKENS[3:], chat_template=QWEN_CHAT_TEMPLATE,
+                                   model_max_length=4096, padding_side="right")
+
+
+def make_processor(tokenizer, image_size: int):
+    """Qwen2.5-VL's processor; images of image_size x image_size pass unresized (a multiple of 28)."""
+    from transformers import Qwen2_5_VLProcessor, Qwen2VLImageProcessor, Qwen2VLVideoProcessor
+
+    pixels = image_size * image_size
+    return Qwen2_5_VLProcessor(image_processor=Qwen2VLImageProcessor(min_pixels=pixels, max_pixels=pixels),
+                               tokenizer=tokenizer, video_processor=Qwen2VLVideoProcessor(),
+                               chat_template=QWEN_CHAT_TEMPLATE)
+
+
+def tiny_model_config(tokenizer):
+    """Qwen2.5-VL's architecture at toy size: a 2-layer, 128-wide language model over a 2-block vision tower."""
+    from transformers import Qwen2_5_VLConfig
+
+    ids = {t: tokenizer.convert_tokens_to_ids(t) for t in SPECIAL_TOKENS}
+    text = dict(vocab_size=len(tokenizer), hidden_size=128, intermediate_size=384, num_hidden_layers=2,
+                num_attention_heads=4, num_key_value_heads=2, max_position_embeddings=4096,
+                rope_parameters={"rope_type": "default", "rope_theta": 10000.0, "mrope_section": [4, 6, 6]},
+                bos_token_id=ids[PAD], eos_token_id=ids[EOS], pad_token_id=ids[PAD], tie_word_embeddings=False)
+    vision = dict(depth=2, hidden_size=64, intermediate_size=128, num_heads=2, out_hidden_size=128,
+                  fullatt_block_indexes=[1], window_size=112, patch_size=14, spatial_merge_size=2,
+                  temporal_patch_size=2)
+    return Qwen2_5_VLConfig(text_config=text, vision_config=vision, image_token_id=ids["<|image_pad|>"],
+                            video_token_id=ids["<|video_pad|>"], vision_start_token_id=ids["<|vision_start|>"],
+                            vision_end_token_id=ids["<|vision_end|>"], bos_token_id=ids[PAD],
+                            eos_token_id=ids[EOS], pad_token_id=ids[PAD], tie_word_embeddings=False)
+
+
+def tiny_processor(image_size: int):
+    return make_processor(train_tiny_tokenizer(), image_size)
+
+
+def build_tiny(processor, seed: int = 0):
+    """The tiny model for `processor`'s vocabulary, randomly initialised from `seed`."""
+    from transformers import Qwen2_5_VLForConditionalGeneration
+
+    config = tiny_model_config(processor.tokenizer)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        model = Qwen2_5_VLForConditionalGeneration(config)
+    model.generation_config.pad_token_id = config.pad_token_id
+    model.generation_config.eos_token_id = config.eos_token_id
+    return model
+
+
+def _loading(name: str, what: str):
+    hint = "" if Path(name).exists() else " (not a local folder, and no Hugging Face model of that id could be loaded)"
+    return f"cannot load the planner {what} {name!r}{hint}"
+
+
+def load_processor(name: str, image_size: int):
+    """The processor of a Hugging Face id or local folder, set to pass image_size views unresized."""
+    from transformers import AutoProcessor
+
+    try:
+        processor = AutoProcessor.from_pretrained(name)
+    except (OSError, ValueError) as e:
+        raise UsageError(f"{_loading(name, 'processor')}: {str(e).splitlines()[0]}") from None
+    pixels = image_size * image_size
+    processor.image_processor.size = {"shortest_edge": pixels, "longest_edge": pixels}
+    return processor
+
+
+def load_pretrained(name: str, dtype: torch.dtype = torch.float32):
+    """The model of a Hugging Face id or a local folder (float32 by default: the master weights of
+    mixed-precision training)."""
+    from transformers import Qwen2_5_VLForConditionalGeneration
+
+    try:
+        return Qwen2_5_VLForConditionalGeneration.from_pretrained(name, dtype=dtype)
+    except (OSError, ValueError) as e:
+        raise UsageError(f"{_loading(name, 'model')}: {str(e).splitlines()[0]}") from None
+
+
+def vision_tower(model) -> torch.nn.Module:
+    """The vision transformer (patch embedding, blocks, merger) of a plain or peft-wrapped model."""
+    base = model.get_base_model() if hasattr(model, "get_base_model") else model
+    return base.model.visual
+
+
+def add_lora(model, rank: int, alpha: int, train_vision: bool = True):
+    """The paper's fine-tuning: LoRA adapters on the language model's projections, the vision tower's
+    patch embedding and blocks trained, the merger (and everything else) frozen."""
+    from peft import LoraConfig, get_peft_model
+
+    model = get_peft_model(model, LoraConfig(r=rank, lora_alpha=alpha, lora_dropout=0.0, target_modules=LORA_TARGETS))
+    set_vision_trainable(model, train_vision)
+    return model
+
+
+def set_vision_trainable(model, train_vision: bool) -> None:
+    for name, p in vision_tower(model).named_parameters():
+        p.requires_grad_(train_vision and not name.startswith("merger."))
+
+
+def trained_vision_state(model) -> dict[str, torch.Tensor]:
+    """The vision tower's weights that LoRA fine-tuning trains (all but the frozen merger)."""
+    return {name: p.detach().cpu().contiguous() for name, p in vision_tower(model).named_parameters()
+            if not name.startswith("merger.")}
+
+
+def save_planner(model, processor, directory: Path) -> None:
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    model.save_pretrained(directory)
+    if hasattr(model, "peft_config"):
+        save_file(trained_vision_state(model), directory / VISION_TOWER_FILE)
+    processor.save_pretrained(directory)
+
+
+def load_planner(directory: Path, base: str | None, trainable: bool = False, train_vision: bool = True,
+                 dtype: torch.dtype = torch.float32):
+    """The model `save_planner` wrote. `base`: the pretrained model the adapter was trained on (None: the
+    folder holds a whole model). `trainable`: adapters (and the vision tower) left trainable, for resuming."""
+    from peft import PeftModel
+
+    directory = Path(directory)
+    if base is None:
+        return load_pretrained(str(directory), dtype)
+    model = load_pretrained(base, dtype)
+    missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
+    if any(not key.startswith("merger.") for key in missing):
+        raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
+    model = PeftModel.from_pretrained(model, directory, is_trainable=trainable)
+    if trainable:
+        set_vision_trainable(model, train_vision)
+    return model
+
+
+def lora_target_names(model) -> list[str]:
+    """The module names LoRA adapts (for counting and tests)."""
+    return [name for name, _ in model.named_modules() if re.fullmatch(LORA_TARGETS, name)]

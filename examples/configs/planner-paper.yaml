@@ -1,0 +1,18 @@
+# The paper's planner (appendix, Table "hyper-parameters"): Qwen2.5-VL-3B-Instruct, LoRA r=8 alpha=32 on the
+# language model, vision tower trained, merger frozen; lr 3e-4, batch 64, one epoch.
+# batch_size is per device: 16 x grad_accum 4 = 64 on one GPU; with `accelerate launch` on 4 GPUs set
+# grad_accum 1.
+model: Qwen/Qwen2.5-VL-3B-Instruct
+lora_rank: 8
+lora_alpha: 32
+train_vision: true
+image_size: 224
+optim:
+  lr: 3.0e-4
+  batch_size: 16
+  grad_accum: 4
+  epochs: 1.0
+  steps: null
+  warmup_steps: 100
+  val_every: 1000
+  log_every: 10
