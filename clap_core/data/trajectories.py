@@ -161,7 +161,10 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         views and the gripper state, moved by the augmentation."""
         geometry = self.config.geometry
         obs = read_observation(self.dataset.root / ref.file, ref.observation)
-        cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], geometry.bounds)
+        # As RVT-2: the whole cloud is moved, then the renderers crop it to the box. Cropped before the move,
+        # the rotated box would have empty wedges where the scene outside the box belonged.
+        bounds = geometry.bounds if transform is None else None
+        cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], bounds)
         points, gripper_pose = cloud.points, obs["gripper_pose"]
         if transform is not None:
             points, gripper_pose = transform.apply(points), transform.apply_pose(gripper_pose)

@@ -25,7 +25,7 @@ from ..geometry import Views
 from .archive import read_archive, write_archive
 from .dataset import write_json_atomic
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2  # 2: augmented views move the whole cloud before cropping it
 KIND = "view cache entry"
 
 

@@ -41,7 +41,10 @@ def fuse(rgb, depth, intrinsics, extrinsics, bounds: Bounds | None = SCENE_BOUND
     (..., C, 4, 4) camera-to-world with OpenCV axes; numpy arrays or tensors, any leading batch dims (an
     episode's `obs/*` arrays fuse all its observations at once). Points beyond `max_depth` or outside
     `bounds` (None: keep all) become NaN; the renderer crops to its own box, so a cloud that is only
-    rendered can skip this step. Pixel centres are at +0.5, as `clap_core.sim.cameras.unproject`."""
+    rendered can skip this step. Pixel (j, i)'s ray is K^-1 [j + 0.5, i + 0.5, 1], as in
+    `clap_core.sim.cameras.unproject`: the cameras' intrinsics carry where their renderer samples a pixel
+    (PyBullet's CPU renderer: not at the centre), so the points lie on the surfaces the pixels saw.
+    Episodes recorded before that (principal point at size / 2) unproject 1-2 mm off."""
     depth = torch.as_tensor(depth, device=device).float()
     k = torch.as_tensor(intrinsics, device=depth.device).float()
     pose = torch.as_tensor(extrinsics, device=depth.device).float()

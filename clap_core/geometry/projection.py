@@ -11,8 +11,16 @@ from .views import ViewGeometry, to_view_coordinates
 
 def project(points: torch.Tensor, geometry: ViewGeometry = ViewGeometry()) -> tuple[torch.Tensor, torch.Tensor]:
     """(..., 3) points -> their pixels (..., V, 2) as (u, v) in each view, and (...,) whether inside the box
-    (a point outside projects off the images in at least one view)."""
-    return to_view_coordinates(points, geometry)[..., :2], geometry.inside(points)
+    (a point outside projects off the images in at least one view).
+
+    The box is closed, as the renderer's: a point on an upper face would land on the image's far edge,
+    u = R - 0.5, whose pixel index floor(u + 0.5) = R does not exist, and rounding can put a point on a
+    lower face just below -0.5; inside points are kept within [-0.5, R - 0.5), in the pixels where the
+    renderer draws them."""
+    uv, inside = to_view_coordinates(points, geometry)[..., :2], geometry.inside(points)
+    edge = torch.nextafter(torch.tensor(geometry.resolution - 0.5, dtype=uv.dtype, device=uv.device),
+                           torch.tensor(0.0, dtype=uv.dtype, device=uv.device))
+    return torch.where(inside[..., None, None], uv.clamp(min=-0.5, max=edge), uv), inside
 
 
 def point_from_pixels(pixels: torch.Tensor, geometry: ViewGeometry = ViewGeometry(),
@@ -31,6 +39,18 @@ def point_from_pixels(pixels: torch.Tensor, geometry: ViewGeometry = ViewGeometr
     diagonal = torch.einsum("...v,vki,vki->...i", weight, a2, a2)
     rhs = torch.einsum("...v,vki,...vk->...i", weight, a2, pixels - b2)
     return torch.where(diagonal > 0, rhs / diagonal.clamp(min=torch.finfo(pixels.dtype).tiny), torch.nan)
+
+
+def check_heatmaps(heatmaps: torch.Tensor, geometry: ViewGeometry) -> None:
+    """Logits (..., V, R, R) for this geometry's V views at its resolution R, floating point, all finite."""
+    views, r = len(geometry.views), geometry.resolution
+    if heatmaps.dim() < 3 or tuple(heatmaps.shape[-3:]) != (views, r, r):
+        raise ValueError(f"heatmaps must be shaped (..., {views}, {r}, {r}) for {views} views at {r} px, "
+                         f"got {tuple(heatmaps.shape)}")
+    if not heatmaps.is_floating_point():
+        raise ValueError(f"heatmaps are logits in a floating-point dtype, got {heatmaps.dtype}")
+    if not torch.isfinite(heatmaps).all():
+        raise ValueError("heatmaps hold NaN or infinite logits")
 
 
 def _pair_maps(heatmaps: torch.Tensor, geometry: ViewGeometry) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -58,7 +78,13 @@ def lift_heatmaps(heatmaps: torch.Tensor, geometry: ViewGeometry = ViewGeometry(
     Exact and fast because the views are axis-aligned: a cell (i, j, k) projects onto one pixel per view,
     so its score is (xy[i,j] + yz[j,k] + xz[i,k]) / 3, and the maximum over k can be taken before adding
     xy: max_k (yz[j,k] + xz[i,k]) is a max-plus product, evaluated a few x-slices at a time in a buffer
-    of about `buffer_elements` that stays in cache."""
+    of about `buffer_elements` that stays in cache.
+
+    A flat heatmap (every logit equal) scores every cell 1 / R^2: ties go to the first cell in (x, y, z)
+    order, so it returns the centre of the box's lower corner cell, `geometry.lower + pixel_size / 2`, with
+    score 1 / R^2. Heatmaps whose shape does not match the geometry, or with NaN or infinite logits, are a
+    ValueError."""
+    check_heatmaps(heatmaps, geometry)
     batch_shape = heatmaps.shape[:-3]
     heatmaps = heatmaps.reshape(-1, *heatmaps.shape[-3:])
     yz, xz, xy = _pair_maps(heatmaps, geometry)
@@ -92,6 +118,7 @@ def lift_heatmaps_reference(heatmaps: torch.Tensor, geometry: ViewGeometry = Vie
     """Brute force for tests and the benchmark: project every grid cell centre into every view with
     `project`, read the softmaxed heatmaps there, average, take the argmax. Same inputs and outputs as
     `lift_heatmaps`."""
+    check_heatmaps(heatmaps, geometry)
     batch_shape = heatmaps.shape[:-3]
     heatmaps = heatmaps.reshape(-1, *heatmaps.shape[-3:])
     bsz, r = heatmaps.shape[0], heatmaps.shape[-1]

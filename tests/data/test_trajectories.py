@@ -6,7 +6,8 @@ from torch.utils.data import DataLoader
 from clap_core.data.collect import CollectConfig, collect
 from clap_core.data.dataset import Dataset
 from clap_core.data.trajectories import INITIAL_STEP, TrajectoryConfig, TrajectoryDataset, collate_trajectories
-from clap_core.geometry import ViewGeometry
+from clap_core.data.episode import read_observation
+from clap_core.geometry import ViewGeometry, fuse, random_transform, render_views
 
 GEOMETRY = ViewGeometry(resolution=64)
 
@@ -101,3 +102,22 @@ def test_without_zoomed_views_and_filtered_by_file(root):
     torch.testing.assert_close(a["views_rgb"], b["views_rgb"])
     torch.testing.assert_close(a["keypoint_pixels"], b["keypoint_pixels"])
     assert len(TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY), files=[])) == 0
+
+
+def test_augmentation_moves_the_whole_cloud_then_crops_it(root):
+    """As RVT-2: scene outside the box that the motion brings in fills the views, where cropping before the
+    motion leaves empty wedges at the rotated box's corners."""
+    config = TrajectoryConfig(followups=0, centre_noise=0.0, geometry=GEOMETRY)
+    ds = TrajectoryDataset(root, config)
+    gains = []
+    for index in range(len(ds)):
+        ref = ds.refs[index]
+        transform = random_transform(np.random.default_rng([config.seed, 0, index]), config.augment,
+                                     ds.episodes[ref.file].keyframes[ref.action].action)
+        obs = read_observation(root / ref.file, ref.observation)
+        cropped_first = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], GEOMETRY.bounds)
+        wedged = render_views(transform.apply(cropped_first.points), cropped_first.colors, GEOMETRY)
+        top = ds[index]["views_mask"][0]
+        assert bool((top | ~wedged.mask[0]).all())  # everything the crop-first views show is drawn
+        gains.append(float(top.float().mean() - wedged.mask[0].float().mean()))
+    assert max(gains) > 0.02  # and more: at least one draw turned the box enough to open wedges

@@ -3,7 +3,7 @@ import torch
 
 from clap_core.geometry import PointCloud, compact, fuse, fuse_observation, pad_clouds, stack_frames, voxel_downsample
 from clap_core.sim.cameras import fused_point_cloud
-from clap_core.sim.world import SCENE_BOUNDS
+from clap_core.sim.world import SCENE_BOUNDS, TABLE_HEIGHT
 
 
 def test_fusion_matches_the_simulators_unprojection_cropped_to_the_scene(cube_scene):
@@ -14,6 +14,19 @@ def test_fusion_matches_the_simulators_unprojection_cropped_to_the_scene(cube_sc
     assert len(cloud.points) == inside.sum() > 1000
     assert np.allclose(cloud.points.numpy(), points[inside], atol=1e-5)
     assert np.array_equal(cloud.colors.numpy(), colors[inside])
+
+
+def test_fused_points_lie_on_the_table_and_the_cube_top(cube_scene):
+    """Back-projection uses the renderer's own sampling point (the cameras' intrinsics carry it): the table's
+    points at the table's height and the cube's top face at its height, to well under 0.1 mm."""
+    frames, cube, lower, upper = cube_scene
+    for name, frame in frames.items():
+        points = fuse(**stack_frames({name: frame}), bounds=None).points.double().numpy()
+        ids = frame.object_id.reshape(-1)
+        table = points[(ids != cube) & (ids >= 0) & (np.abs(points[:, 2] - TABLE_HEIGHT) < 0.01)]
+        assert len(table) > 1000 and np.median(np.abs(table[:, 2] - TABLE_HEIGHT)) < 2e-5, name
+        top = points[(ids == cube) & (points[:, 2] > upper[2] - 0.005)]
+        assert len(top) > 20 and np.median(np.abs(top[:, 2] - upper[2])) < 5e-5, name
 
 
 def test_fusion_is_batched_over_observations(cube_scene):

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 import torch
 
-from clap_core.geometry import ViewGeometry, lift_heatmaps, lift_heatmaps_reference, point_from_pixels, project
+from clap_core.geometry import (ViewGeometry, lift_heatmaps, lift_heatmaps_reference, point_from_pixels, project,
+                               render_views)
 
 GEOMETRY = ViewGeometry()
 
@@ -80,3 +81,49 @@ def test_lifting_batched_matches_unbatched():
         for j in range(3):
             point, score = lift_heatmaps(heatmaps[i, j], geometry)
             assert torch.equal(point, points[i, j]) and torch.equal(score, scores[i, j])
+
+
+@pytest.mark.parametrize("shape, match", [
+    ((3, 224), r"shaped \(\.\.\., 3, 224, 224\)"),  # too few dims
+    ((2, 224, 224), r"got \(2, 224, 224\)"),  # views
+    ((3, 112, 112), r"got \(3, 112, 112\)"),  # resolution of another geometry
+    ((4, 3, 224, 200), r"got \(4, 3, 224, 200\)"),  # not square
+])
+def test_lifting_refuses_heatmaps_of_another_shape(shape, match):
+    for lift in (lift_heatmaps, lift_heatmaps_reference):
+        with pytest.raises(ValueError, match=match):
+            lift(torch.zeros(shape), GEOMETRY)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_lifting_refuses_non_finite_logits(bad):
+    heatmaps = torch.zeros((2, 3, 224, 224))
+    heatmaps[1, 2, 5, 7] = bad
+    for lift in (lift_heatmaps, lift_heatmaps_reference):
+        with pytest.raises(ValueError, match="NaN or infinite"):
+            lift(heatmaps, GEOMETRY)
+    with pytest.raises(ValueError, match="floating-point"):
+        lift_heatmaps(torch.zeros((3, 224, 224), dtype=torch.long), GEOMETRY)
+
+
+def test_a_flat_heatmap_returns_the_lower_corner_cell():
+    point, score = lift_heatmaps(torch.full((3, 224, 224), 2.5), GEOMETRY)
+    assert torch.allclose(point, torch.as_tensor(GEOMETRY.lower + GEOMETRY.pixel_size / 2, dtype=point.dtype))
+    assert score.item() == pytest.approx(1 / 224 ** 2)
+
+
+def test_a_point_on_an_upper_face_projects_to_an_existing_pixel():
+    """The box is closed: points on its upper faces (and corner) land in the last pixel, where the renderer
+    draws them; points outside still project off the image."""
+    upper, lower = GEOMETRY.upper, GEOMETRY.lower
+    on_faces = torch.tensor(np.array([upper, [upper[0], 0.0, 1.0], [0.2, upper[1], 1.0], [0.2, 0.0, upper[2]], lower]))
+    for dtype in (torch.float32, torch.float64):
+        pixels, inside = project(on_faces.to(dtype), GEOMETRY)
+        index = (pixels + 0.5).floor()
+        assert bool(inside.all()) and bool(((index >= 0) & (index <= 223)).all())
+    views = render_views(on_faces[:1].float(), torch.full((1, 3), 255, dtype=torch.uint8), GEOMETRY, splat=1)
+    pixels, _ = project(on_faces[0].float(), GEOMETRY)
+    for v, (u, row) in enumerate((pixels + 0.5).floor().long().tolist()):
+        assert views.mask[v, row, u]  # the renderer drew the corner at the same pixel
+    outside, inside = project(torch.tensor(upper + 0.01), GEOMETRY)
+    assert not bool(inside) and bool(((outside + 0.5).floor() > 223).any())
