@@ -4,7 +4,10 @@ three 224x224 heatmaps to 3D, each next to a straightforward reference in the sa
     python bench/bench_geometry.py [--threads 1] [--batch 8] [--repeat 20]
 
 One thread by default: dataset building runs in DataLoader workers, which PyTorch gives one thread each.
-Wall and CPU time are both shown: on a machine busy with other work, wall time includes waiting for a core.
+Both sides run on the same number of threads, the numpy reference's BLAS included (its thread pools are
+sized from the environment when numpy is first imported, so the variables are set before that), and the
+speed-ups compare wall times. CPU time is shown too: on a machine busy with other work, wall time
+includes waiting for a core.
 """
 
 from __future__ import annotations
@@ -12,18 +15,29 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 
-import numpy as np
-import torch
-from rich.console import Console
-from rich.table import Table
 
-from clap_core.geometry import (ViewGeometry, fuse, lift_heatmaps, lift_heatmaps_reference, render_views,
-                                render_views_reference, stack_frames)
-from clap_core.sim.cameras import CameraConfig, fused_point_cloud
-from clap_core.sim.world import SCENE_BOUNDS
-from clap_core.tasks.env import EnvConfig, TaskEnv
+def _threads_from_argv() -> int:
+    parser = argparse.ArgumentParser(add_help=False)
+    parser.add_argument("--threads", type=int, default=1, help="torch and BLAS threads, both sides")
+    return parser.parse_known_args(sys.argv[1:])[0].threads
+
+
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_variable] = str(_threads_from_argv())
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from rich.console import Console  # noqa: E402
+from rich.table import Table  # noqa: E402
+
+from clap_core.geometry import (ViewGeometry, fuse, lift_heatmaps, lift_heatmaps_reference,  # noqa: E402
+                                render_views, render_views_reference, stack_frames)
+from clap_core.sim.cameras import CameraConfig, fused_point_cloud  # noqa: E402
+from clap_core.sim.world import SCENE_BOUNDS  # noqa: E402
+from clap_core.tasks.env import EnvConfig, TaskEnv  # noqa: E402
 
 
 def median_seconds(fn, repeat: int) -> tuple[float, float]:
@@ -47,7 +61,7 @@ def reference_fuse_and_project(frames, geometry: ViewGeometry):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=int, default=1, help="torch and BLAS threads, both sides")
     parser.add_argument("--batch", type=int, default=8, help="observations per batched call")
     parser.add_argument("--repeat", type=int, default=20)
     parser.add_argument("--task", default="pick_and_lift+0")
@@ -86,15 +100,16 @@ def main():
          per_item(median_seconds(lambda: lift_heatmaps(heatmap_batch, geometry), max(3, args.repeat // 4)),
                   args.batch), None, ""),
     ]
-    table = Table(title=f"clap geometry, {torch.get_num_threads()} torch thread(s), {os.cpu_count()} cores, "
+    table = Table(title=f"clap geometry, {torch.get_num_threads()} torch and {args.threads} BLAS thread(s) on both "
+                        f"sides, {os.cpu_count()} cores, "
                         f"load average {os.getloadavg()[0]:.1f}; {kept} of {4 * 256 * 256} points in the scene cube")
-    for column in ("measure", "clap wall", "clap cpu", "reference wall", "reference cpu", "speed-up (cpu)",
+    for column in ("measure", "clap wall", "clap cpu", "reference wall", "reference cpu", "speed-up (wall)",
                    "reference is"):
         table.add_column(column, justify="left" if column in ("measure", "reference is") else "right")
     for name, (wall, cpu), reference, what in rows:
         cells = [f"{wall * 1e3:.1f} ms", f"{cpu * 1e3:.1f} ms"]
         if reference:
-            cells += [f"{reference[0] * 1e3:.0f} ms", f"{reference[1] * 1e3:.0f} ms", f"{reference[1] / cpu:.0f}x"]
+            cells += [f"{reference[0] * 1e3:.0f} ms", f"{reference[1] * 1e3:.0f} ms", f"{reference[0] / wall:.0f}x"]
         else:
             cells += ["", "", ""]
         table.add_row(name, *cells, what)
