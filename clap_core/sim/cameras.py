@@ -28,11 +28,11 @@ CAMERA_NAMES = ("front", "left_shoulder", "right_shoulder", "wrist")
 NEAR, FAR = 0.01, 4.0
 
 # Where each renderer samples pixel (j, i), as (j, i) + offset in the ideal pinhole image (principal point
-# at the image centre). "tiny" (ER_TINY_RENDERER, what `Cameras` renders with): measured, see the module
-# docstring. "egl" (ER_BULLET_HARDWARE_OPENGL through the EGL plugin): the OpenGL pixel centre, measured
-# only on Mesa's llvmpipe, whose 16-bit depth buffer limits the measurement to about +-0.15 px; unverified
-# on GPU drivers. tests/sim/test_cameras.py checks both. (Rendering with EGL would need the World to load
-# the plugin before it creates any body: the plugin does not see bodies created before it.)
+# at the image centre), keyed by `World.renderer`. "tiny" (ER_TINY_RENDERER, the default): measured, see
+# the module docstring. "egl" (the EGL plugin, `World(use_egl=True)`, which then draws every image): the
+# OpenGL pixel centre, measured only on Mesa's llvmpipe, whose 16-bit depth buffer limits the measurement
+# to about +-0.15 px (and the points to about 0.3 mm); unverified on GPU drivers. tests/sim/test_cameras.py
+# checks both.
 SAMPLE_OFFSETS = {"tiny": (0.0, 1.0), "egl": (0.5, 0.5)}
 
 
@@ -137,8 +137,8 @@ class Cameras:
         background = seg < 0
         object_id = np.where(background, -1, seg & ((1 << 24) - 1)).astype(np.int32)
         link_id = np.where(background, -1, (seg >> 24) - 1).astype(np.int32)
-        return CameraFrame(rgba[..., :3].copy(), depth, object_id, link_id, intrinsics_matrix(size, spec.fov_deg),
-                           cam_to_world)
+        return CameraFrame(rgba[..., :3].copy(), depth, object_id, link_id, intrinsics_matrix(size, spec.fov_deg,
+                                                                                    self.world.renderer), cam_to_world)
 
     def render_all(self) -> dict[str, CameraFrame]:
         return {name: self.render(name) for name in self.config.names}

@@ -30,11 +30,15 @@ class World:
     def __init__(self, physics: PhysicsConfig = PhysicsConfig(), use_egl: bool = False):
         self.physics = physics
         self.client = pb.connect(pb.DIRECT)
+        # which renderer draws the camera images: the EGL plugin, once loaded, takes every getCameraImage call
+        # (the cameras' intrinsics depend on it: clap_core.sim.cameras.SAMPLE_OFFSETS)
+        self.renderer = "tiny"
         if use_egl:  # GPU rendering where a GPU exists; the CPU TinyRenderer is the default
             import pkgutil
 
             egl = pkgutil.get_loader("eglRenderer")
-            pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.client)
+            if pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.client) >= 0:
+                self.renderer = "egl"
         self.bodies: dict[str, int] = {}
         self.descriptions: dict[str, str] = {}
         self.step_callbacks: list[Callable[[], None]] = []

@@ -1,5 +1,4 @@
 import dataclasses
-import importlib.util
 
 import numpy as np
 import pybullet as pb
@@ -7,8 +6,8 @@ import pytest
 
 from clap_core.sim.assets import load_urdf
 from clap_core.sim.assets.objects import block_urdf
-from clap_core.sim.cameras import (CAMERA_NAMES, FAR, NEAR, STATIC_CAMERAS, CameraConfig, CameraFrame, Cameras,
-                                   _look_at, fused_point_cloud, intrinsics_matrix, unproject)
+from clap_core.sim.cameras import (CAMERA_NAMES, STATIC_CAMERAS, CameraConfig, Cameras, fused_point_cloud,
+                                   intrinsics_matrix, unproject)
 from clap_core.sim.robot import Panda
 from clap_core.sim.world import TABLE_HEIGHT, World
 
@@ -116,29 +115,18 @@ def test_table_points_lie_at_table_height():
 
 
 def test_egl_renderer_samples_pixel_centres():
-    """Where PyBullet's EGL plugin loads (Mesa's llvmpipe here), its frames unproject onto the box with the
-    pixel-centre convention, SAMPLE_OFFSETS["egl"]; its 16-bit depth buffer makes them coarser than the CPU
-    renderer's."""
-    world = World()
-    plugin = importlib.util.find_spec("eglRenderer")
-    # loaded before the box exists: the plugin renders only bodies created after it
-    if plugin is None or pb.loadPlugin(plugin.origin, "_eglRendererPlugin", physicsClientId=world.client) < 0:
+    """Where PyBullet's EGL plugin loads (Mesa's llvmpipe here), it draws the cameras' images and samples
+    pixel centres: the intrinsics follow, and the points meet the box to its 16-bit depth buffer's
+    precision."""
+    world = World(use_egl=True)
+    if world.renderer != "egl":
         world.close()
         pytest.skip("PyBullet's EGL plugin does not load here")
     box = _tilted_box(world)
-    size, spec = 128, STATIC_CAMERAS["front"]
-    pose = _look_at(spec.eye, spec.target, spec.up)
-    eye = pose[:3, 3]
-    view = pb.computeViewMatrix(eye, eye + pose[:3, 2], -pose[:3, 1], physicsClientId=world.client)
-    proj = pb.computeProjectionMatrixFOV(spec.fov_deg, 1.0, NEAR, FAR, physicsClientId=world.client)
-    _, _, _, zbuf, seg = pb.getCameraImage(size, size, view, proj, renderer=pb.ER_BULLET_HARDWARE_OPENGL,
-                                           physicsClientId=world.client)
-    zbuf = np.asarray(zbuf, dtype=np.float64).reshape(size, size)
-    depth = (FAR * NEAR / (FAR - (FAR - NEAR) * zbuf)).astype(np.float32)
-    object_id = np.asarray(seg).reshape(size, size)
-    frame = CameraFrame(np.zeros((size, size, 3), np.uint8), depth, object_id, object_id * 0,
-                        intrinsics_matrix(size, spec.fov_deg, "egl"), pose)
+    robot = Panda(world)
+    frame = Cameras(world, robot.id, CameraConfig(image_size=128, names=("front",))).render("front")
+    assert len(np.unique(frame.depth[frame.object_id == box])) < 0.6 * (frame.object_id == box).sum()  # coarse
     errors = _raycast_errors(world, frame, box)
-    tiny_k = intrinsics_matrix(size, spec.fov_deg, "tiny")
+    tiny_k = intrinsics_matrix(128, STATIC_CAMERAS["front"].fov_deg, "tiny")
     assert np.median(errors) < 5e-4 and np.median(_raycast_errors(world, frame, box, tiny_k)) > 2 * np.median(errors)
     world.close()
