@@ -106,6 +106,7 @@ class _Checkpointed(nn.Module):
         super().__init__()
         self.config = config
         self.hf_parts: dict[str, tuple] = {}  # name -> (HF config, tokenizer or None), saved in folder `name`
+        self.checkpoint: Path | None = None  # the folder it was loaded from
 
     def save_pretrained(self, directory: Path | str) -> None:
         directory = Path(directory)
@@ -136,7 +137,21 @@ class _Checkpointed(nn.Module):
         model = cls(config, sources={name: folder / name for name in ("siglip", "dinov2", "clip")
                                      if (folder / name).is_dir()}, weights=False)
         load_model(model, str(folder / WEIGHTS), device=str(device))
+        model.checkpoint = folder
         return model.to(device).eval()
+
+    def describe(self) -> dict:
+        """What result files record about this model: its checkpoint, the data it was trained on (from the
+        run folder's config, when it came from one) and the choices that define it."""
+        cfg = self.config
+        models = {"siglip": cfg.siglip, "dinov2": cfg.dinov2} if cfg.encoders == "pretrained" else {"clip": cfg.clip}
+        trained_on = {}
+        run_config = self.checkpoint.parent / "config.json" if self.checkpoint is not None else None
+        if run_config is not None and run_config.is_file():
+            job = json.loads(run_config.read_text()).get("job", {})
+            trained_on = {k: job.get(k) for k in ("data_dir", "val_data_dir")}
+        return {"model": type(self).__name__, "checkpoint": str(self.checkpoint) if self.checkpoint else None,
+                "encoders": cfg.encoders, **models, "view_size": cfg.view_size, "zoom": cfg.zoom, **trained_on}
 
     def _text_encoder(self, name: str, model: nn.Module, source, hf_config) -> TextEncoder:
         tokenizer = load_tokenizer(source, self.config.text_length)
@@ -185,6 +200,10 @@ class Actor(_Checkpointed):
                 siglip.requires_grad_(False)
             if config.freeze_dinov2:
                 dinov2.requires_grad_(False)
+            # the actor reads token features: the pooling heads and DINOv2's masking token stay as loaded
+            for unused in (siglip.vision_model.head, siglip.text_model.head):
+                unused.requires_grad_(False)
+            dinov2.embeddings.mask_token.requires_grad_(False)
             self.hf_parts["dinov2"] = (dinov2.config, None)
             self.text = self._text_encoder("siglip", siglip.text_model, siglip_source, siglip.config)
             encoder = PretrainedViewEncoder(siglip.vision_model, dinov2, config.grid, config.channels, geometry)
