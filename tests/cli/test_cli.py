@@ -6,7 +6,10 @@ import pytest
 from typer.testing import CliRunner
 
 from clap_cli.main import app
+from clap_core.config import resolve_config
+from clap_core.data.collect import CollectConfig
 from clap_core.data.dataset import Dataset
+from clap_core.evaluation.protocol import EvalConfig
 
 runner = CliRunner()
 
@@ -142,3 +145,12 @@ def test_later_subcommands_say_so_and_fail():
     for name in ("finetune-planner", "train-actor"):
         result = runner.invoke(app, [name])
         assert result.exit_code == 1 and "not implemented yet" in result.output
+
+
+@pytest.mark.parametrize("form, level", [("3", "l3"), (3, "l3"), ("L2", "l2"), ("l4", "l4"), ("1", "l1"), ("train", "train")])
+def test_configs_take_every_form_of_a_level(form, level):
+    """`clap evaluate --level 3` (the design card's form), `level: 3` in a YAML file, and `collect --level 1`."""
+    assert resolve_config(EvalConfig, None, level=form).level == level
+    assert CollectConfig(level=form).level == level
+    assert CollectConfig().level == EvalConfig().level == "train"
+    assert CollectConfig(tasks=("push_button+0",)).level is None  # the tasks say what runs
