@@ -1,0 +1,115 @@
+"""Training through the shared loop: an overfit run that the inference session then replays, exact resume,
+and the checks a job makes before anything is written."""
+
+import dataclasses
+
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from clap_core.data.trajectories import TrajectoryConfig, TrajectoryDataset
+from clap_core.errors import UsageError
+from clap_core.geometry import ViewGeometry, Views
+from clap_core.planner import Planner, PlannerConfig, build_job, resolve_planner_config
+from clap_core.training import OptimConfig, read_metrics, train
+
+from .conftest import IMAGE_SIZE
+
+
+def _config(**changes) -> PlannerConfig:
+    values = dict(image_size=IMAGE_SIZE, language_plans=False, object_positions=False, augment=False,
+                  view_cache=False, followups=0, val_fraction=0.25, val_samples=2, max_new_tokens=200)
+    return PlannerConfig(**(values | changes))
+
+
+@pytest.fixture(scope="module")
+def overfit_run(data_dir, tmp_path_factory):
+    """The tiny planner trained on the keyframes of the three training episodes (plans and steps: 14 samples)."""
+    job = build_job(data_dir, _config())
+    assert job.train_dataset().counts() == {"steps": 7, "trajectory_plans": 7}
+    run = tmp_path_factory.mktemp("overfit")
+    optim = OptimConfig(lr=3e-3, batch_size=7, steps=150, epochs=None, log_every=10, seed=0)
+    train(job, run, optim)
+    return job, run
+
+
+def test_overfit_planner_replays_its_training_episodes_step_by_step(overfit_run, data_dir):
+    job, run = overfit_run
+    assert [r["loss"] for r in read_metrics(run) if "loss" in r][-1] < 0.05
+    planner = Planner.from_pretrained(run, device="cpu")
+    pixel = ViewGeometry(resolution=IMAGE_SIZE).pixel_size.max()
+    trajectories = TrajectoryDataset(data_dir, TrajectoryConfig(followups=0, augment=None, centre_noise=0.0,
+                                                                geometry=ViewGeometry(resolution=IMAGE_SIZE),
+                                                                zoom_views=False), files=job.files["episodes"][0])
+    for file, episode in trajectories.episodes.items():
+        session = planner.session(episode.instruction)
+        first = [i for i, ref in enumerate(trajectories.refs) if ref.file == file]
+        for k, index in enumerate(first):
+            sample = trajectories[index]
+            views = Views(*(sample[f"views_{n}"] for n in ("rgb", "xyz", "depth", "mask")))
+            out = session.step(views)
+            assert out.error is None, out.raw
+            assert out.planned == (k == 0) and out.plan == episode.plan[0]
+            assert out.step == episode.keyframes[k].step
+            assert (out.keypoint_pixels - sample["keypoint_pixels"]).abs().max() <= 3
+            # each coordinate is the mean of two views' estimates, each within 3 px
+            assert torch.linalg.norm(out.keypoint - sample["keypoint"]) <= 3 * 3 ** 0.5 * pixel
+        assert session.plan_done and session.step(views).planned  # the plan's last step done: round 1 again
+
+
+def test_validation_metrics_are_logged(overfit_run):
+    _, run = overfit_run
+    final = read_metrics(run)[-1]
+    assert {"val/step_exact_match", "val/plan_exact_match", "val/keypoint_px", "val/keypoint_cm",
+            "val/baseline_keypoint_cm", "val/parsed"} <= set(final)
+
+
+class Kill(Exception):
+    pass
+
+
+def test_resume_reproduces_the_uninterrupted_loss_curve(data_dir, tmp_path):
+    config = _config(object_positions=True, language_plans=True, augment=True, view_cache=True, val_samples=1,
+                     max_new_tokens=8)
+    optim = OptimConfig(lr=1e-3, batch_size=4, steps=4, epochs=None, log_every=1, save_every=2, seed=0)
+    train(build_job(data_dir, config), tmp_path / "whole", optim)
+
+    def kill_at_3(event):
+        if event["step"] == 3:
+            raise Kill
+
+    with pytest.raises(Kill):
+        train(build_job(data_dir, config), tmp_path / "cut", optim, progress=kill_at_3)
+    train(build_job(data_dir, config), tmp_path / "cut", optim, resume=True)
+
+    def losses(run):
+        return [(r["step"], r.get("loss")) for r in read_metrics(run)]
+
+    assert losses(tmp_path / "cut") == losses(tmp_path / "whole")
+    a, b = (load_file(run / "model" / "model.safetensors") for run in (tmp_path / "whole", tmp_path / "cut"))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_bad_inputs_are_usage_errors_before_anything_is_written(data_dir, tmp_path):
+    with pytest.raises(UsageError, match="does not exist"):
+        build_job(tmp_path / "missing", _config())
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(UsageError):
+        build_job(tmp_path / "empty", _config())
+    with pytest.raises(UsageError, match="object scene of the levels l4"):
+        build_job(data_dir, _config(object_positions=True, object_levels=("l4",)))
+    with pytest.raises(UsageError, match="--no-language-plans"):
+        resolve_planner_config("cpu", no_reason_plan=True)
+    assert list(tmp_path.iterdir()) == [tmp_path / "empty"] and not any((tmp_path / "empty").iterdir())
+
+
+def test_presets_and_flags_resolve():
+    cpu = resolve_planner_config("cpu", steps=3, lr=0.5, no_last_step=True, no_reason_objects=True)
+    assert cpu.model == "tiny" and cpu.optim.steps == 3 and cpu.optim.epochs is None and cpu.optim.lr == 0.5
+    assert not cpu.last_step and not cpu.reason_objects and cpu.reason_plan
+    paper = resolve_planner_config("paper", epochs=0.5)
+    assert paper.model == "Qwen/Qwen2.5-VL-3B-Instruct" and (paper.lora_rank, paper.lora_alpha) == (8, 32)
+    assert paper.optim.lr == 3e-4 and paper.optim.batch_size * paper.optim.grad_accum == 64
+    assert paper.optim.epochs == 0.5 and paper.optim.steps is None
+    one_round = resolve_planner_config("cpu", no_reason_plan=True, no_language_plans=True)
+    assert dataclasses.asdict(one_round)["reason_plan"] is False
