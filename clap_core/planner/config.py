@@ -20,6 +20,7 @@ class PlannerConfig:
     lora_rank: int = 8  # LoRA on the language model: used when starting from pretrained weights
     lora_alpha: int = 32
     train_vision: bool = True  # LoRA mode: the vision tower is trained (its merger stays frozen)
+    gradient_checkpointing: bool = False  # recompute each layer in the backward pass: far less activation memory
     image_size: int = 224  # px per canonical view (a multiple of 28: 14 px patches merged 2 x 2)
     # the data mixture: how many passes over each dataset one epoch makes (1: each sample once)
     trajectory_weight: float = 1.0

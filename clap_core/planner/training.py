@@ -79,8 +79,15 @@ class PlannerJob:
     def build_model(self) -> torch.nn.Module:
         cfg = self.config
         if cfg.model == TINY:
-            return build_tiny(self.processor, cfg.seed)  # every weight trains
-        return add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.train_vision)
+            model = build_tiny(self.processor, cfg.seed)  # every weight trains
+        else:
+            model = add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.train_vision)
+        return self._checkpointing(model)
+
+    def _checkpointing(self, model):
+        if self.config.gradient_checkpointing:  # non-reentrant: works with frozen inputs (LoRA) as they are
+            model.activation_checkpointing_enable(activation_checkpointing_kwargs={"use_reentrant": False})
+        return model
 
     def trainable_parameters(self, model: torch.nn.Module) -> list[torch.nn.Parameter]:
         return [p for p in model.parameters() if p.requires_grad]
@@ -90,8 +97,8 @@ class PlannerJob:
 
     def load_model(self, directory: Path) -> torch.nn.Module:
         cfg = self.config
-        return load_planner(directory, None if cfg.model == TINY else cfg.model, trainable=True,
-                            train_vision=cfg.train_vision)
+        return self._checkpointing(load_planner(directory, None if cfg.model == TINY else cfg.model, trainable=True,
+                                                train_vision=cfg.train_vision))
 
     # --- the data
     def _trajectories(self, root: Path, files, augment: bool) -> TrajectoryDataset:

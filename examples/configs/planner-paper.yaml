@@ -6,6 +6,7 @@ model: Qwen/Qwen2.5-VL-3B-Instruct
 lora_rank: 8
 lora_alpha: 32
 train_vision: true
+gradient_checkpointing: true  # activations at batch 16 otherwise exceed one GPU (bench/results/planner.txt)
 image_size: 224
 optim:
   lr: 3.0e-4

@@ -81,3 +81,16 @@ def test_the_tiny_model_trains_every_weight(data_dir):
 def test_an_unknown_model_is_a_usage_error(data_dir, tmp_path):
     with pytest.raises(UsageError, match="cannot load the planner"):
         build_job(data_dir, _config(str(tmp_path / "no-such-model")))
+
+
+def test_gradient_checkpointing_gives_the_same_gradients(data_dir):
+    grads = []
+    for checkpointing in (False, True):
+        job = build_job(data_dir, _config("tiny", gradient_checkpointing=checkpointing))
+        model = job.build_model()
+        model.train()
+        steps = job.train_dataset().sources["steps"][0]
+        loss, _ = job.loss(model, job.collate([steps[0], steps[5]]))
+        loss.backward()
+        grads.append(torch.cat([p.grad.flatten() for p in model.parameters()]))
+    torch.testing.assert_close(grads[0], grads[1])
