@@ -63,7 +63,7 @@ class PutItemsInDrawer(OpenDrawer):
     # The chest stands to one side, facing the robot's base give or take 5 degrees; the items stand on the
     # other side, where the drawer does not slide out. From the robot's base to the middle of the chest's front,
     # per drawer: near enough for a hand above the open drawer, far enough for the arm pulling it out.
-    front_distance = {"bottom": (0.78, 0.80), "middle": (0.77, 0.79), "top": (0.75, 0.77)}
+    front_distance = {"bottom": (0.78, 0.80), "middle": (0.77, 0.79), "top": (0.73, 0.75)}
     cabinet_bearing = (np.radians(18), np.radians(24))  # to the left or right of straight ahead
     cabinet_turn = (-np.radians(5), np.radians(5))
 
