@@ -179,6 +179,33 @@ class ActorJob:
         return self.model_class.from_pretrained(directory)
 
 
+def reference_metrics(job: ActorJob) -> dict[str, float]:
+    """What the validation metrics are worth without a model, on the job's validation samples:
+    `mean_action/*` predicts the training actions' mean position, their mean orientation (quaternions with
+    w >= 0, averaged and normalised) and the majority gripper and collision flags; `zoom_centre/` takes the
+    centre the actor is given (the true keypoint plus noise) as the position."""
+    val = job.val_dataset()
+    if val is None:
+        raise UsageError("reference metrics need validation data (val_data_dir or val_fraction > 0)")
+    train = job.train_dataset().trajectories
+    actions = torch.as_tensor(np.stack([train.episodes[r.file].keyframes[r.action].action.to_array()
+                                        for r in train.refs]), dtype=torch.float32)
+    mean_quaternion = torch.nn.functional.normalize(actions[:, 3:7].mean(0), dim=0)
+    sums, count = {}, 0
+    for i in range(len(val)):
+        sample = val[i]
+        action, centre = sample["action"], sample["zoom_centre"]
+        errors = {"mean_action/translation_cm": (actions[:, :3].mean(0) - action[:3]).norm() * 100,
+                  "mean_action/rotation_deg": rotation_error_degrees(mean_quaternion, action[3:7]),
+                  "mean_action/gripper_accuracy": float((actions[:, 7].mean() > 0.5) == (action[7] > 0.5)),
+                  "mean_action/collision_accuracy": float((actions[:, 8].mean() > 0.5) == (action[8] > 0.5)),
+                  "zoom_centre/translation_cm": (centre - action[:3]).norm() * 100}
+        for name, value in errors.items():
+            sums[name] = sums.get(name, 0.0) + float(value)
+        count += 1
+    return {name: total / count for name, total in sums.items()}
+
+
 def build_job(data_dir: Path, config: ActorConfig, val_data_dir: Path | None = None) -> ActorJob:
     return ActorJob(config, data_dir, val_data_dir)
 

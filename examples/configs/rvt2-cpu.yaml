@@ -9,7 +9,7 @@ freeze_clip: false
 view_size: 112
 patch_size: 16
 zoom: 4.0
-text_length: 64
+text_length: 128  # bytes (the tiny tokenizer is byte-level): whole task descriptions run past 100
 channels: 32
 width: 128
 heads: 4

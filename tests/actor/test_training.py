@@ -106,3 +106,14 @@ def test_presets_and_flags_resolve(tmp_path):
         resolve_actor_config("gpu")
     with pytest.raises(ValueError, match="multiple"):
         ActorConfig(view_size=100)
+
+
+def test_reference_metrics_of_the_mean_action_and_the_given_centre(episodes, tiny):
+    from clap_core.actor.training import reference_metrics
+
+    metrics = reference_metrics(ActorJob(tiny, episodes))
+    assert set(metrics) == {"mean_action/translation_cm", "mean_action/rotation_deg", "mean_action/gripper_accuracy",
+                            "mean_action/collision_accuracy", "zoom_centre/translation_cm"}
+    # the centre is the keypoint plus uniform noise of at most 5 cm per axis
+    assert 0 < metrics["zoom_centre/translation_cm"] <= 5 * 3 ** 0.5
+    assert metrics["mean_action/translation_cm"] > 1 and 0 <= metrics["mean_action/gripper_accuracy"] <= 1
