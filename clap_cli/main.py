@@ -25,6 +25,7 @@ try:  # typer >= 0.29 parses with its own copy of click
 except ImportError:
     import click
 
+from clap_cli import train as train_commands
 from clap_core.errors import ClapError, UsageError
 from clap_core.validation import LEVEL_FORMS, check_seed, check_video_path, parse_level, parse_names, parse_seed_list
 
@@ -54,7 +55,7 @@ class OneLineErrors(typer.core.TyperGroup):
             command = f" (see `{e.ctx.command_path} --help`)" if getattr(e, "ctx", None) is not None else ""
             print_error(e.format_message() + command)
             sys.exit(e.exit_code)
-        except click.exceptions.Abort:
+        except typer.Abort:
             print_error("aborted")
             sys.exit(1)
         sys.exit(code if isinstance(code, int) else 0)
@@ -79,6 +80,12 @@ def user_errors(fn):
     return wrapper
 
 
+PLANNER_OPTION = typer.Option(None, help="clap: the planner's run folder (`clap finetune-planner`), or oracle "
+                                         "(the expert's step and keypoint: scores the actor alone)")
+ACTOR_OPTION = typer.Option(None, help="clap: the actor's run folder (`clap train-actor`), or oracle "
+                                     "(the expert's action at the planner's keypoint: scores the planner alone)")
+CHECKPOINT_OPTION = typer.Option(None, help="rvt2: the baseline's run folder (`clap train-actor --baseline rvt2`)")
+DEVICE_OPTION = typer.Option("cpu", help="where the policy's models run: cpu | cuda")
 LEVEL_HELP = f"GemBench level: {LEVEL_FORMS} (default train); exclusive with --tasks"
 TASKS_HELP = "variations or task names, comma separated; exclusive with --level"
 
@@ -156,7 +163,12 @@ def collect(
 @user_errors
 def rollout(
     task: str = typer.Option(..., help="variation id, task name or free text, e.g. 'open drawer'"),
-    policy: str = typer.Option("expert", help="expert"),
+    policy: Optional[str] = typer.Option(None, help="expert | clap | rvt2 (default: clap with --planner/--actor, "
+                                                    "rvt2 with --checkpoint, else the scripted expert)"),
+    planner: Optional[str] = PLANNER_OPTION,
+    actor: Optional[str] = ACTOR_OPTION,
+    checkpoint: Optional[str] = CHECKPOINT_OPTION,
+    device: str = DEVICE_OPTION,
     seed: int = typer.Option(0, help="scene seed (>= 0)"),
     max_steps: int = typer.Option(25, min=1, help="at most this many keyframe actions"),
     render: Optional[Path] = typer.Option(None, help="write a video of the episode here (.mp4, .mkv, .mov, .avi)"),
@@ -164,28 +176,37 @@ def rollout(
                                                 "robot-facing side), front, left_shoulder, right_shoulder, wrist"),
     fps: int = typer.Option(20, min=1, max=240, help="video frames per simulated second"),
     video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
+    image_size: int = typer.Option(256, min=16, max=1024, help="camera resolution the policy sees (as it was trained)"),
 ):
-    """Run one episode, print success and the steps taken, optionally write a video."""
+    """Run one episode, print success and the steps taken, optionally write a video (with a trained CLAP
+    policy: beside the camera, the planner's three views with its keypoint and step instruction)."""
     from clap_core.evaluation.episode import run_episode
     from clap_core.evaluation.video import VideoRecorder
     from clap_core.policy.registry import POLICIES, make_policy
     from clap_core.sim.cameras import STATIC_CAMERAS
-    from clap_core.tasks.env import TaskEnv
-    from clap_core.tasks.registry import resolve
+    from clap_core.sim.cameras import CameraConfig
+    from clap_core.tasks.env import EnvConfig, TaskEnv
+    from clap_core.tasks.registry import is_free_text, resolve
 
     check_seed(seed, "--seed")
     if camera not in STATIC_CAMERAS:
         raise UsageError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
     if render is not None:
         check_video_path(render)
+    policy = policy or ("clap" if planner or actor else "rvt2" if checkpoint else "expert")
     if policy not in POLICIES:
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
     variation = resolve(task)
-    chosen = make_policy(policy)
-    env = TaskEnv(variation)
-    video = VideoRecorder(env, camera, fps, video_size) if render else None
-    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None)
-    console.print(f"[bold]{variation}[/] seed {seed}: \"{env.instruction}\"")
+    chosen = make_policy(policy, device=device, planner=planner, actor=actor, checkpoint=checkpoint)
+    if policy == "expert":
+        console.print("no checkpoints given (--planner/--actor or --checkpoint): running the scripted expert",
+                      soft_wrap=True)
+    # free text goes to the policy as typed; the scene is the closest variation's
+    told = task if is_free_text(task) and policy != "expert" else None
+    env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
+    video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
+    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told)
+    console.print(f"[bold]{variation}[/] seed {seed}: \"{told or env.instruction}\"")
     for i, step in enumerate(result.step_instructions, 1):
         console.print(f"  {i:2d}. {step}")
     verdict = "[green]success[/]" if result.success else f"[red]failure[/] ({result.reason})"
@@ -196,21 +217,8 @@ def rollout(
     env.close()
 
 
-def _not_yet(what: str, issue: str):
-    err_console.print(f"[yellow]{what} is not implemented yet[/] ({issue}).")
-    raise typer.Exit(1)
-
-
-@app.command("finetune-planner", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def finetune_planner():
-    """Fine-tune the coarse task planner (VLM + LoRA) on a dataset. Not implemented yet."""
-    _not_yet("finetune-planner", "the coarse task planner issue")
-
-
-@app.command("train-actor", context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
-def train_actor():
-    """Train the fine-grained action predictor on a dataset. Not implemented yet."""
-    _not_yet("train-actor", "the action predictor issue")
+app.command("finetune-planner")(user_errors(train_commands.finetune_planner))
+app.command("train-actor")(user_errors(train_commands.train_actor))
 
 
 @app.command()
@@ -218,7 +226,11 @@ def train_actor():
 def evaluate(
     level: Optional[str] = typer.Option(None, help=LEVEL_HELP),
     tasks: Optional[list[str]] = typer.Option(None, "--tasks", help=TASKS_HELP),
-    policy: Optional[str] = typer.Option(None, help="expert (default)"),
+    policy: Optional[str] = typer.Option(None, help="expert (default) | clap | rvt2"),
+    planner: Optional[str] = PLANNER_OPTION,
+    actor: Optional[str] = ACTOR_OPTION,
+    checkpoint: Optional[str] = CHECKPOINT_OPTION,
+    device: Optional[str] = typer.Option(None, help="where the policy's models run: cpu (default) | cuda"),
     seeds: Optional[str] = typer.Option(None, help="test seeds, distinct, >= 0, comma separated (default 200,300,400,500,600)"),
     episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20)"),
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
@@ -235,7 +247,7 @@ def evaluate(
 
     cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
                          seeds=parse_seed_list(seeds), episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
-                         image_size=image_size)
+                         image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
     total, results = run_evaluate(out, cfg)
     done = succeeded = 0

@@ -18,7 +18,7 @@ from ..config import config_dict
 from ..errors import UsageError
 from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
-from ..policy.registry import POLICIES, make_policy
+from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy
 from ..sim.cameras import CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import level_of, select_variations
@@ -27,6 +27,8 @@ from .episode import EpisodeResult, run_episode
 from .video import VideoRecorder
 
 RESULTS, CONFIG = "results.jsonl", "config.json"
+# settings that must match for a results folder to be resumed: the same policy, checkpoints and protocol
+SAME_RUN = ("policy", "planner", "actor", "checkpoint", "episodes", "max_steps", "image_size")
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,11 @@ class EvalConfig:
     workers: int = 1
     videos: int = 0  # keep mp4s of the first K episodes of each variation (first seed)
     image_size: int = 256
+    # the run folders the policy is built from: planner and actor (or "oracle") for clap, checkpoint for rvt2
+    planner: str | None = None
+    actor: str | None = None
+    checkpoint: str | None = None
+    device: str = "cpu"  # where the policy's models run: cpu | cuda
 
     def __post_init__(self):
         object.__setattr__(self, "tasks", tuple(self.tasks))
@@ -53,6 +60,15 @@ class EvalConfig:
             check_at_least(name, getattr(self, name), low)
         if not 16 <= self.image_size <= 1024:
             raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
+        for name in ("planner", "actor", "checkpoint"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, str(getattr(self, name)))
+        check_policy_options(self.policy, self.policy_options())
+        if self.device not in ("cpu", "cuda"):
+            raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
+
+    def policy_options(self) -> dict:
+        return {"planner": self.planner, "actor": self.actor, "checkpoint": self.checkpoint}
 
 
 def scene_seed(seed: int, episode: int) -> int:
@@ -87,9 +103,10 @@ def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
     global _worker_policy
     job, config, policy_factory = args
     if _worker_policy is None:
-        _worker_policy = policy_factory() if policy_factory else make_policy(config.policy)
+        _worker_policy = policy_factory() if policy_factory else make_policy(
+            config.policy, device=config.device, **config.policy_options())
     env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
-    video = VideoRecorder(env, size=min(config.image_size, 256)) if job.video else None
+    video = VideoRecorder(env, size=min(config.image_size, 256), panel=_worker_policy.video_panel) if job.video else None
     result = run_episode(env, _worker_policy, scene_seed(job.seed, job.episode), config.max_steps,
                          after_reset=video.attach if video else None)
     if video:
@@ -110,11 +127,12 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
     variations = select_variations(config.level, config.tasks)
     prepare_output_dir(out_dir, "results folder")
     saved = out_dir / CONFIG
-    resolved = config_dict(config) | {"variations": variations}
+    # what the policy was trained on (data, language-plan levels) is recorded with the results
+    resolved = config_dict(config) | {"variations": variations,
+                                      "policy_runs": describe_policy(config.policy, config.policy_options())}
     if saved.exists():
         previous = json.loads(saved.read_text())
-        if {k: previous.get(k) for k in ("policy", "episodes", "max_steps", "image_size")} != \
-                {k: resolved[k] for k in ("policy", "episodes", "max_steps", "image_size")}:
+        if {k: previous.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:
             raise UsageError(f"{out_dir} holds an evaluation with other settings ({saved}); use another --out")
     tmp = saved.with_name(f".{saved.name}.tmp")
     tmp.write_text(json.dumps(resolved, indent=2))
@@ -155,7 +173,8 @@ def unit_row(variation: str, seed: int, episodes: list[EpisodeResult]) -> dict:
         "episodes": len(episodes), "successes": successes, "rate": successes / len(episodes),
         "episode_records": [
             {"scene_seed": e.seed, "steps": e.steps, "success": e.success, "reason": e.reason,
-             "wall_time_s": round(e.wall_time_s, 3)} for e in episodes
+             "wall_time_s": round(e.wall_time_s, 3), **({"policy_stats": e.policy_stats} if e.policy_stats else {})}
+            for e in episodes
         ],
     }
 

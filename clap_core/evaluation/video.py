@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Callable
 
 import imageio.v2 as imageio
 import numpy as np
@@ -13,14 +14,18 @@ import numpy as np
 from ..errors import ClapError
 from ..sim.cameras import VIDEO_CAMERA, CameraConfig, Cameras
 from ..tasks.env import TaskEnv
+from .overlay import side_by_side
 
 
 class VideoRecorder:
-    """Hooks into the physics loop of `env` and grabs a frame every 1/fps seconds of simulated time."""
+    """Hooks into the physics loop of `env` and grabs a frame every 1/fps seconds of simulated time.
+    panel: returns an image shown to the right of every frame (what the policy thinks, e.g. the planner's
+    views with its keypoint), or None while there is nothing to show; frames keep one width either way."""
 
-    def __init__(self, env: TaskEnv, camera: str = VIDEO_CAMERA, fps: int = 20, size: int = 256):
+    def __init__(self, env: TaskEnv, camera: str = VIDEO_CAMERA, fps: int = 20, size: int = 256,
+                 panel: Callable[[int], np.ndarray | None] | None = None):
         self.env, self.camera, self.fps = env, camera, fps
-        self.size = size
+        self.size, self.panel = size, panel
         self.frames: list[np.ndarray] = []
         self._every = max(1, round(env.world.physics.rate_hz / fps))
         self._count = 0
@@ -32,7 +37,8 @@ class VideoRecorder:
         self.env.on_sim_step(self._on_step)
 
     def _grab(self) -> np.ndarray:
-        return self._cameras.render(self.camera).rgb
+        frame = self._cameras.render(self.camera).rgb
+        return frame if self.panel is None else side_by_side(frame, self.panel(self.size))
 
     def _on_step(self) -> None:
         self._count += 1

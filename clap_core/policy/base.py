@@ -29,13 +29,12 @@ class Policy(ABC):
     privileged: bool = False
     #: whether act() reads the camera images (rendering them is most of an observation's cost)
     renders: bool = True
+    #: a policy that can show what it thinks beside video frames defines video_panel(size) -> (size, size, 3)
+    #: uint8 image or None; videos of the others are the camera alone
+    video_panel = None
 
     def reset(self, env: TaskEnv) -> None:
         """Called after every env.reset, before the first act."""
-
-    def describe(self) -> dict:
-        """What result files record about this policy (its checkpoints and their training data)."""
-        return {}
 
     def stop_reason(self) -> str:
         """Why act() returned None (recorded as the episode's failure reason)."""
@@ -44,10 +43,6 @@ class Policy(ABC):
     def episode_stats(self) -> dict:
         """Counters of the episode just run (e.g. planner retries), recorded with it."""
         return {}
-
-    def video_panel(self, size: int):
-        """An image (size, size, 3) uint8 of what the policy is thinking, shown beside video frames; None: nothing."""
-        return None
 
     @abstractmethod
     def act(self, observation: Observation, instruction: str, history: History) -> tuple[Action, str] | None:

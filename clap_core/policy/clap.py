@@ -26,8 +26,7 @@ from ..geometry import fuse_observation, render_views, stack_frames
 from ..sim.action import Action
 from ..tasks.env import Observation, TaskEnv
 from .base import History, Policy
-
-ORACLE = "oracle"
+from .registry import ORACLE
 
 
 def observation_cloud(observation: Observation):
@@ -47,8 +46,6 @@ class ClapPolicy(Policy):
     """planner, actor: run folders of `clap finetune-planner` / `clap train-actor`, or "oracle"."""
 
     def __init__(self, planner: str | Path, actor: str | Path, device: str = "cpu"):
-        if planner == ORACLE and actor == ORACLE:
-            raise ValueError("at most one of planner and actor can be the oracle (both is the expert policy)")
         from ..actor import Actor
         from ..planner import Planner
 
@@ -56,14 +53,8 @@ class ClapPolicy(Policy):
         self.actor = None if actor == ORACLE else Actor.from_pretrained(actor, device=device)
         # an oracle half reads the true scene state through the env; the other half still needs the cameras
         self.privileged = ORACLE in (planner, actor)
-        self.sources = {"planner": str(planner), "actor": str(actor)}
         self.last_step = None  # the planner's output of the last step and the views it saw (for videos)
         self.last_views = None
-
-    def describe(self) -> dict:
-        """What the result files record: the checkpoints, the data they were trained on, the plans they saw."""
-        return {"planner": self.planner.describe() if self.planner else ORACLE,
-                "actor": self.actor.describe() if self.actor else ORACLE}
 
     def reset(self, env: TaskEnv) -> None:
         self._expert = env.task.expert(env) if self.privileged else None
@@ -132,10 +123,6 @@ class Rvt2Policy(Policy):
         from ..actor import RVT2
 
         self.model = RVT2.from_pretrained(checkpoint, device=device)
-        self.sources = {"checkpoint": str(checkpoint)}
-
-    def describe(self) -> dict:
-        return {"rvt2": self.model.describe()}
 
     def act(self, observation: Observation, instruction: str, history: History):
         cloud = observation_cloud(observation)

@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 from ..errors import UsageError
+from ..training import read_config
 from .base import Policy
+
+ORACLE = "oracle"
 
 POLICIES = ("expert", "clap", "rvt2")
 # the run folders each policy is built from (the `clap evaluate` / `rollout` options of the same names)
 POLICY_OPTIONS = {"expert": (), "clap": ("planner", "actor"), "rvt2": ("checkpoint",)}
 
 
-def make_policy(name: str, **options) -> Policy:
-    """options: planner, actor (run folders or "oracle") for clap; checkpoint (a run folder) for rvt2; device."""
+def check_policy_options(name: str, options: dict) -> dict:
+    """The options that are set, checked against what `name` takes; run folders must exist."""
     if name not in POLICIES:
         raise UsageError(f"unknown policy {name!r}; available: {', '.join(POLICIES)}")
-    device = options.pop("device", "cpu")
     given = {k: v for k, v in options.items() if v is not None}
     missing = [f"--{k}" for k in POLICY_OPTIONS[name] if k not in given]
     extra = [f"--{k}" for k in given if k not in POLICY_OPTIONS[name]]
@@ -22,13 +24,42 @@ def make_policy(name: str, **options) -> Policy:
         raise UsageError(f"--policy {name} needs {' and '.join(missing)}")
     if extra:
         raise UsageError(f"{', '.join(extra)} do not apply to --policy {name}")
+    for key, value in given.items():
+        if value != ORACLE:
+            read_config(value)  # a clear error for a folder that is not a training run
+    if name == "clap" and given["planner"] == ORACLE and given["actor"] == ORACLE:
+        raise UsageError("at most one of --planner and --actor can be oracle (both is --policy expert)")
+    if name == "rvt2" and given["checkpoint"] == ORACLE:
+        raise UsageError("--checkpoint is a run folder of `clap train-actor --baseline rvt2`")
+    return given
+
+
+def describe_policy(name: str, options: dict) -> dict:
+    """What result files record: each run folder, the data it was trained on and the levels its language
+    plans and object scenes covered (from the run's config.json; models are not loaded)."""
+    described = {}
+    for key, value in check_policy_options(name, options).items():
+        if value == ORACLE:
+            described[key] = ORACLE
+            continue
+        run = read_config(value)
+        job = run.get("job", {})
+        planner = job.get("planner", {})
+        described[key] = {"run": str(value), "kind": run.get("kind"), "data_dir": job.get("data_dir"),
+                          "val_data_dir": job.get("val_data_dir"),
+                          **{k: planner[k] for k in ("model", "plan_levels", "object_levels") if k in planner},
+                          **{k: job[k] for k in ("encoders", "baseline", "siglip", "dinov2") if k in job},
+                          "optim": run.get("optim")}
+    return described
+
+
+def make_policy(name: str, device: str = "cpu", **options) -> Policy:
+    """options: planner, actor (run folders or "oracle") for clap; checkpoint (a run folder) for rvt2."""
+    given = check_policy_options(name, options)
     if name == "expert":
         from .expert import ExpertPolicy
         return ExpertPolicy()
     from .clap import ClapPolicy, Rvt2Policy
     if name == "clap":
-        try:
-            return ClapPolicy(given["planner"], given["actor"], device=device)
-        except ValueError as e:
-            raise UsageError(str(e)) from None
+        return ClapPolicy(given["planner"], given["actor"], device=device)
     return Rvt2Policy(given["checkpoint"], device=device)

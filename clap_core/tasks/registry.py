@@ -73,6 +73,13 @@ def _normalise(text: str) -> str:
     return re.sub(r"[^a-z0-9+]+", "_", text.lower()).strip("_")
 
 
+def is_free_text(name: str) -> bool:
+    """Whether `name` is a user's own words rather than a variation id or task name: `resolve` matches it to
+    the closest scene, but a language-conditioned policy is handed the words as typed."""
+    key = _normalise(name)
+    return key not in all_variations() and key not in {vid.partition("+")[0] for vid in all_variations()}
+
+
 def resolve(name: str) -> str:
     """The variation id a user meant: an exact id (`open_drawer+0`), a task name (`open_drawer`, its
     first variation), or free text ("open drawer", "the top drawer") matched to the closest variation

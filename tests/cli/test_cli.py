@@ -141,12 +141,6 @@ def test_collect_command_and_resume_rerecords_damaged_episodes(tmp_path):
     assert len(list(dataset.episodes())) == 3
 
 
-def test_later_subcommands_say_so_and_fail():
-    for name in ("finetune-planner", "train-actor"):
-        result = runner.invoke(app, [name])
-        assert result.exit_code == 1 and "not implemented yet" in result.output
-
-
 @pytest.mark.parametrize("form, level", [("3", "l3"), (3, "l3"), ("L2", "l2"), ("l4", "l4"), ("1", "l1"), ("train", "train")])
 def test_configs_take_every_form_of_a_level(form, level):
     """`clap evaluate --level 3` (the design card's form), `level: 3` in a YAML file, and `collect --level 1`."""

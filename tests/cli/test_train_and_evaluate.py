@@ -1,0 +1,114 @@
+"""CLAP end to end through the command line, with tiny models trained a few steps: finetune-planner, train-actor
+(CLAP's actor and the RVT-2 baseline), then evaluate and rollout with them. Success is not asserted (a few
+steps of training); that the pipeline runs, records what it ran on and resumes is."""
+
+import json
+
+import imageio.v2 as imageio
+import pytest
+from typer.testing import CliRunner
+
+from clap_cli.main import app
+from clap_core.data.collect import CollectConfig, collect
+
+runner = CliRunner()
+TASKS = "push_button+0,open_drawer+0"
+PLANNER_YAML = """model: tiny
+image_size: 56
+val_samples: 2
+max_new_tokens: 48
+view_cache: false
+optim: {batch_size: 2, steps: 2, epochs: null, log_every: 1, val_every: 0, device: cpu}
+"""
+ACTOR_YAML = """view_size: 64
+patch_size: 16
+channels: 16
+width: 32
+heads: 2
+within_layers: 1
+joint_layers: 1
+text_length: 48
+optim: {batch_size: 2, steps: 2, epochs: null, log_every: 1, val_every: 0, device: cpu}
+"""
+
+
+def invoke(*args):
+    result = runner.invoke(app, [str(a) for a in args])
+    assert result.exit_code == 0, result.output
+    return result
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("clap-e2e")
+    data = root / "data"
+    list(collect(data, CollectConfig(tasks=tuple(TASKS.split(",")), episodes_per_variation=2, image_size=64,
+                                     followup_observations=1))[1])
+    list(collect(data, CollectConfig(tasks=tuple(TASKS.split(",")), object_scenes=1, image_size=64))[1])
+    (root / "planner.yaml").write_text(PLANNER_YAML)
+    (root / "actor.yaml").write_text(ACTOR_YAML)
+    invoke("finetune-planner", data, "--config", root / "planner.yaml", "--out", root / "planner")
+    invoke("train-actor", data, "--config", root / "actor.yaml", "--out", root / "actor")
+    invoke("train-actor", data, "--config", root / "actor.yaml", "--baseline", "rvt2", "--out", root / "rvt2")
+    return root
+
+
+def test_training_commands_write_run_folders(runs):
+    for name, kind in (("planner", "planner"), ("actor", "actor"), ("rvt2", "rvt2")):
+        config = json.loads((runs / name / "config.json").read_text())
+        assert config["optim"]["steps"] == 2 and config["job"]["data_dir"] == str(runs / "data")
+        assert (runs / name / "model" / "training_state.pt").exists() and (runs / name / "curves.png").exists()
+        assert [r["step"] for r in map(json.loads, (runs / name / "metrics.jsonl").read_text().splitlines())
+                if "loss" in r] == [1, 2]
+    assert json.loads((runs / "rvt2" / "config.json").read_text())["job"]["baseline"] == "rvt2"
+    again = runner.invoke(app, ["train-actor", str(runs / "data"), "--config", str(runs / "actor.yaml"),
+                                "--out", str(runs / "actor")])
+    assert again.exit_code == 2 and "--resume" in again.output  # a trained run is never silently overwritten
+
+
+@pytest.mark.parametrize("name, options", [
+    ("clap", ["--policy", "clap", "--planner", "{planner}", "--actor", "{actor}"]),
+    ("planner-oracle", ["--policy", "clap", "--planner", "oracle", "--actor", "{actor}"]),
+    ("actor-oracle", ["--policy", "clap", "--planner", "{planner}", "--actor", "oracle"]),
+    ("rvt2", ["--policy", "rvt2", "--checkpoint", "{rvt2}"]),
+])
+def test_evaluate_runs_records_and_resumes(runs, name, options):
+    out = runs / "eval" / name
+    options = [o.format(planner=runs / "planner", actor=runs / "actor", rvt2=runs / "rvt2") for o in options]
+    command = ["evaluate", "--tasks", TASKS, "--seeds", "200", "--episodes", "1", "--max-steps", "2",
+               "--image-size", "64", "--out", out, *options]
+    invoke(*command)
+    rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert sorted(r["variation_id"] for r in rows) == sorted(TASKS.split(","))
+    for row in rows:
+        record = row["episode_records"][0]
+        assert 0 <= record["steps"] <= 2 and isinstance(record["success"], bool)
+        assert record["success"] or record["reason"]
+        if name in ("clap", "actor-oracle"):
+            assert {"planner_retries", "planner_failures"} <= set(record["policy_stats"])
+    config = json.loads((out / "config.json").read_text())
+    recorded = config["policy_runs"]
+    if name == "rvt2":
+        assert recorded["checkpoint"]["data_dir"] == str(runs / "data")
+    else:
+        assert recorded["planner"] == "oracle" or recorded["planner"]["plan_levels"] == ["train"]
+        assert recorded["actor"] == "oracle" or recorded["actor"]["data_dir"] == str(runs / "data")
+    # resume: a finished folder runs nothing again; a lost unit is run again, alone
+    invoke(*command)
+    assert len((out / "results.jsonl").read_text().splitlines()) == 2
+    (out / "results.jsonl").write_text(json.dumps(rows[0]) + "\n")
+    invoke(*command)
+    again = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+    assert again[0] == rows[0] and len(again) == 2 and again[1]["variation_id"] == rows[1]["variation_id"]
+
+
+def test_rollout_with_checkpoints_films_the_planner_beside_the_camera(runs):
+    video = runs / "rollout.mp4"
+    result = invoke("rollout", "--task", "push the maroon button", "--planner", runs / "planner", "--actor",
+                    runs / "actor", "--image-size", "64", "--max-steps", "1", "--render", video, "--video-size", "64")
+    assert "push the maroon button" in result.output  # the typed words are what the policy was told
+    assert "scripted expert" not in result.output
+    frames = imageio.mimread(video)
+    assert frames[0].shape == (64, 128, 3)  # camera, then the planner's panel
+    expert = invoke("rollout", "--task", "push_button+0", "--max-steps", "1")
+    assert "running the scripted expert" in expert.output
