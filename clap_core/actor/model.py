@@ -246,8 +246,11 @@ class RVT2(_Checkpointed):
         if config.baseline != "rvt2":
             raise UsageError("RVT2 is built from a config with baseline: rvt2")
         self.text = self._clip(sources or {}, weights)
-        stage = lambda actions: Stage(ScratchViewEncoder(config.grid, config.channels, config.geometry),  # noqa: E731
-                                      self.text.hidden_size, config, actions)
+
+        def stage(actions: bool) -> Stage:
+            encoder = ScratchViewEncoder(config.grid, config.channels, config.geometry)
+            return Stage(encoder, self.text.hidden_size, config, actions)
+
         self.coarse, self.fine = stage(False), stage(True)
 
     def forward(self, batch: dict) -> dict[str, HeadOutput]:
