@@ -38,7 +38,7 @@ class PlannerConfig:
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
     followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
     augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)
-    view_cache: bool = True  # render views once into DATA_DIR/.planner-cache (needs view_draws)
+    view_cache: bool = False  # keep rendered views in DATA_DIR/.planner-cache: pays from the second pass over the data
     view_draws: int = 4  # fixed pool of augmentation draws per sample, cycled over epochs (what makes it cacheable)
     val_fraction: float = 0.1  # episodes held out by seed when no validation folder is given
     val_samples: int = 32  # per kind (step, plan, objects): validation generates, so it is capped
