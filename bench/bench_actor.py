@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import resource
 import shutil
 import subprocess
@@ -152,6 +153,8 @@ def main():
                 runs.add_row(label, "view cache (read)" if cache else "built on the fly", f"{rate:.1f}",
                              f"{rate * 3600 / 16:.0f}")
         console.print(runs)
+        console.print(f"load average (1 min) when the measurements ended: {os.getloadavg()[0]:.1f} on "
+                      f"{os.cpu_count()} cores (other work on the machine slows every number above)")
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(console.export_text())
     finally:

@@ -1,7 +1,8 @@
-# The RVT-2 baseline at toy size on one CPU core for about an hour (`clap train-actor --baseline rvt2`):
-# coarse and fine multi-view transformers with RVT-2's patchify of the raw channels, a tiny random CLIP
-# text model (trained) on the whole task description; the same views, grid, widths and steps as
-# actor-cpu.yaml so that the two compare on equal terms (about 15 samples/s, bench/results/actor.txt).
+# The RVT-2 baseline at toy size (`clap train-actor --baseline rvt2`): coarse and fine multi-view
+# transformers with RVT-2's patchify of the raw channels, a tiny random CLIP text model (trained) on the
+# whole task description; the same views, grid, widths and steps as actor-cpu.yaml so that the two see
+# the same data. Two stages cost about twice the actor per step (bench/results/actor.txt: 8-9 samples/s
+# on one busy core against the actor's 11-13): about 1.5 h on one core, about an hour on two threads.
 encoders: scratch
 baseline: rvt2
 clip: tiny
