@@ -26,7 +26,8 @@ from transformers import CLIPTextModel, Dinov2Model, SiglipModel
 from ..errors import ClapError, UsageError
 from ..geometry import CropZoom, ViewGeometry, Views, lift_heatmaps, project, render_views
 from ..sim.action import Action
-from ..training import from_plain, model_dir, to_plain
+from ..config import config_dict
+from ..training import from_plain, model_dir
 from .config import ActorConfig
 from .encoders import (PretrainedViewEncoder, ScratchViewEncoder, TextEncoder, load_hf, load_tokenizer, tiny_clip_text,
                        tiny_dinov2, tiny_siglip)
@@ -119,7 +120,7 @@ class _Checkpointed(nn.Module):
         save_model(self, str(tmp))
         os.replace(tmp, directory / WEIGHTS)
         tmp = directory / ".config.json.tmp"
-        tmp.write_text(json.dumps({"model": type(self).__name__, "config": to_plain(self.config)}, indent=2))
+        tmp.write_text(json.dumps({"model": type(self).__name__, "config": config_dict(self.config)}, indent=2))
         os.replace(tmp, directory / "config.json")
 
     @classmethod

@@ -25,7 +25,8 @@ from ..data.split import split_episode_files
 from ..data.trajectories import TrajectoryDataset, collate_trajectories
 from ..errors import UsageError
 from ..geometry import CropZoom, lift_heatmaps
-from ..training import resolve_job_config, to_plain
+from ..config import config_dict
+from ..training import resolve_job_config
 from .config import ActorConfig
 from .heads import HeadOutput, heatmap_loss, heatmap_targets
 from .model import Actor, RVT2, proprioception
@@ -115,7 +116,7 @@ class ActorJob:
         return RVT2 if self.config.baseline == "rvt2" else Actor
 
     def config_dict(self) -> dict:
-        plain = to_plain(self.config)
+        plain = config_dict(self.config)
         plain.pop("optim")  # the loop records it beside the job's config
         return plain | {"data_dir": str(self.data_dir),
                         "val_data_dir": str(self.val_data_dir) if self.val_data_dir else None}

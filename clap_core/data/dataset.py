@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..errors import CorruptDataError, UsageError
+from ..files import append_jsonl, read_jsonl, write_json_atomic
 from .archive import FORMAT_VERSION, read_archive
 from .episode import Episode, episode_filename, read_episode
 from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
@@ -21,29 +22,6 @@ from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
 META, FAILED = "meta.json", "failed.jsonl"
 INDEX = {"episodes": "episodes.jsonl", "object_scenes": "object_scenes.jsonl"}
 CAMERA_SETTINGS = ("image_size", "cameras")
-
-
-def write_json_atomic(path: Path, obj) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)
-
-
-def _read_jsonl(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    lines = path.read_text().splitlines()
-    rows = []
-    for n, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            if n == len(lines):  # an interrupted append leaves at most a partial last line
-                break
-            raise CorruptDataError(f"{path} line {n} is not valid JSON") from None
-    return rows
 
 
 class Dataset:
@@ -99,10 +77,10 @@ class Dataset:
         return meta
 
     def index(self, kind: str = "episodes") -> list[dict]:
-        return _read_jsonl(self.root / INDEX[kind])
+        return read_jsonl(self.root / INDEX[kind])
 
     def failures(self, kind: str = "episodes") -> list[dict]:
-        return [r for r in _read_jsonl(self.root / FAILED) if r.get("kind", "episodes") == kind]
+        return [r for r in read_jsonl(self.root / FAILED) if r.get("kind", "episodes") == kind]
 
     def done(self, kind: str = "episodes") -> set[tuple[str, int]]:
         """(variation id, seed) pairs already settled: indexed records (`drop_damaged` first removes those
@@ -161,10 +139,7 @@ class Dataset:
         self._append(FAILED, {"kind": kind, "id": variation_id, "seed": seed, "reason": reason})
 
     def _append(self, name: str, row: dict) -> None:
-        with open(self.root / name, "a") as f:
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        append_jsonl(self.root / name, row)
 
     def __len__(self) -> int:
         return len(self.index())

@@ -23,7 +23,7 @@ import torch
 from ..errors import CorruptDataError
 from ..geometry import Views
 from .archive import read_archive, write_archive
-from .dataset import write_json_atomic
+from ..files import write_json_atomic
 
 CACHE_VERSION = 2  # 2: augmented views move the whole cloud before cropping it
 KIND = "view cache entry"

@@ -16,6 +16,7 @@ from typing import Callable, Iterator
 
 from ..config import config_dict
 from ..errors import UsageError
+from ..files import append_jsonl, read_jsonl
 from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
 from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy
@@ -76,16 +77,7 @@ def scene_seed(seed: int, episode: int) -> int:
 
 
 def read_results(out_dir: Path) -> list[dict]:
-    path = Path(out_dir) / RESULTS
-    if not path.exists():
-        return []
-    rows = []
-    for line in path.read_text().splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            break  # an interrupted append: the unit is run again
-    return rows
+    return read_jsonl(Path(out_dir) / RESULTS)  # a partial last line (interrupted append): the unit runs again
 
 
 @dataclass(frozen=True)
@@ -155,10 +147,7 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
             row = None
             if len(unit) == config.episodes:
                 row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
-                with open(out_dir / RESULTS, "a") as f:
-                    f.write(json.dumps(row) + "\n")
-                    f.flush()
-                    os.fsync(f.fileno())
+                append_jsonl(out_dir / RESULTS, row)
                 del pending[(job.variation, job.seed)]
             yield result, row
 

@@ -26,7 +26,7 @@ from ..data.trajectories import TrajectoryConfig, TrajectoryDataset
 from ..errors import UsageError
 from ..geometry import AugmentConfig, ViewGeometry, point_from_pixels, project
 from ..tasks.registry import level_variations
-from ..training import to_plain
+from ..config import config_dict
 from . import prompts
 from .config import PlannerConfig
 from .encoding import Encoder
@@ -70,7 +70,7 @@ class PlannerJob:
         self._baseline: dict[str, np.ndarray] | None = None
 
     def config_dict(self) -> dict:
-        planner = to_plain(self.config)
+        planner = config_dict(self.config)
         del planner["optim"]  # the loop records it beside the job
         return {"planner": planner, "data_dir": str(self.data_dir),
                 "val_data_dir": None if self.val_data_dir is None else str(self.val_data_dir)}

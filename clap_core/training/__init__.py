@@ -4,9 +4,9 @@
     train(job, "runs/planner", config.optim)      # RUN/config.json, model/, metrics.jsonl, curves.png
 """
 
-from .config import OptimConfig, from_plain, preset_path, resolve_job_config, to_plain
+from .config import OptimConfig, from_plain, preset_path, resolve_job_config
 from .loop import TrainingJob, lr_factor, train
 from .run_dir import model_dir, read_config, read_metrics
 
-__all__ = ["OptimConfig", "from_plain", "preset_path", "resolve_job_config", "to_plain",
+__all__ = ["OptimConfig", "from_plain", "preset_path", "resolve_job_config",
            "TrainingJob", "lr_factor", "train", "model_dir", "read_config", "read_metrics"]

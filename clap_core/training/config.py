@@ -7,9 +7,8 @@ import dataclasses
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
-
-from ..errors import ClapError, UsageError
+from ..config import read_yaml
+from ..errors import UsageError
 
 C = TypeVar("C")
 
@@ -67,19 +66,6 @@ class OptimConfig:
         if problems:
             raise ValueError("; ".join(problems))
 
-
-
-def read_yaml(path: Path) -> dict:
-    path = Path(path)
-    if not path.is_file():
-        raise UsageError(f"config file {path} does not exist")
-    try:
-        loaded = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as e:
-        raise UsageError(f"config file {path} is not valid YAML: {e}") from None
-    if not isinstance(loaded, dict):
-        raise UsageError(f"config file {path} must hold a mapping of field names to values")
-    return loaded
 
 
 def preset_path(kind: str, preset: str) -> Path:
@@ -146,21 +132,8 @@ def resolve_job_config(cls: type[C], kind: str, preset: str | None = "cpu", conf
     return _build(cls, values, f"{kind} config")
 
 
-def to_plain(config) -> dict:
-    """JSON-ready dict of a (nested) config dataclass: tuples become lists, paths strings."""
-    def plain(v):
-        if isinstance(v, (list, tuple)):
-            return [plain(x) for x in v]
-        if isinstance(v, dict):
-            return {k: plain(x) for k, x in v.items()}
-        if isinstance(v, Path):
-            return str(v)
-        return v
-    return plain(dataclasses.asdict(config))
-
-
 def from_plain(cls: type[C], values: dict) -> C:
-    """Inverse of `to_plain` (lists back to tuples where the field's default is a tuple)."""
+    """Inverse of `config_dict` (lists back to tuples where the field's default is a tuple)."""
     def fix(klass, vals):
         out = {}
         for f in dataclasses.fields(klass):

@@ -22,8 +22,10 @@ import numpy as np
 import torch
 
 from ..errors import ClapError, UsageError
+from ..config import config_dict
+from ..files import write_json_atomic
 from . import run_dir as rd
-from .config import OptimConfig, to_plain
+from .config import OptimConfig
 
 
 class TrainingJob(Protocol):
@@ -122,7 +124,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
     """Train `job` into `run_dir`; returns the last validation metrics (or the last logged losses).
     `progress(event)` is called after every optimiser step with step, total, loss, samples_per_s."""
     run_dir = Path(run_dir)
-    config = {"kind": job.kind, "job": job.config_dict(), "optim": to_plain(optim)}
+    config = {"kind": job.kind, "job": job.config_dict(), "optim": config_dict(optim)}
     resuming = rd.prepare(run_dir, config, resume)
     accelerator = _accelerator(optim)
     # datasets and model are built before anything is written: a bad dataset or model leaves no run folder
@@ -152,7 +154,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
 
     if accelerator.is_main_process:
         rd.create(run_dir)
-        rd.write_json_atomic(run_dir / rd.CONFIG, config)
+        write_json_atomic(run_dir / rd.CONFIG, config)
         if resuming:
             rd.truncate_metrics(run_dir, step)
         elif (run_dir / rd.METRICS).exists():

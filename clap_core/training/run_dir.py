@@ -19,6 +19,7 @@ import shutil
 from pathlib import Path
 
 from ..errors import ClapError, UsageError
+from ..files import append_jsonl, read_jsonl
 
 CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
 _TMP, _OLD = ".model.tmp", ".model.old"
@@ -55,12 +56,6 @@ def read_config(run_dir: Path | str) -> dict:
         return json.loads(path.read_text())
     except json.JSONDecodeError:
         raise ClapError(f"{path} is not valid JSON") from None
-
-
-def write_json_atomic(path: Path, obj) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)
 
 
 def _differences(a, b, prefix="") -> list[str]:
@@ -119,16 +114,7 @@ def save_checkpoint(run_dir: Path, write) -> None:
 
 
 def read_metrics(run_dir: Path) -> list[dict]:
-    path = Path(run_dir) / METRICS
-    if not path.exists():
-        return []
-    rows = []
-    for line in path.read_text().splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
-            break  # a kill mid-append leaves at most a partial last line
-    return rows
+    return read_jsonl(Path(run_dir) / METRICS)
 
 
 def truncate_metrics(run_dir: Path, step: int) -> None:
@@ -140,8 +126,7 @@ def truncate_metrics(run_dir: Path, step: int) -> None:
 
 
 def append_metrics(run_dir: Path, row: dict) -> None:
-    with open(run_dir / METRICS, "a") as f:
-        f.write(json.dumps(row) + "\n")
+    append_jsonl(run_dir / METRICS, row, sync=False)
 
 
 def plot_curves(run_dir: Path) -> None:
