@@ -3,7 +3,6 @@ import dataclasses
 import pytest
 
 from clap_core.actor import ActorConfig
-from clap_core.data.collect import CollectConfig, collect
 from clap_core.training import OptimConfig
 
 # 64 px views, a 4x4 token grid and a 1 + 1 layer transformer: every stage runs, in milliseconds
@@ -13,12 +12,9 @@ TINY = ActorConfig(view_size=64, patch_size=16, channels=16, width=32, heads=2, 
 
 
 @pytest.fixture(scope="session")
-def episodes(tmp_path_factory):
-    """Two tasks, two episodes each (one held out for validation by val_fraction 0.25), 64 px cameras."""
-    root = tmp_path_factory.mktemp("actor-data")
-    list(collect(root, CollectConfig(tasks=("push_button+0", "open_drawer+0"), episodes_per_variation=2,
-                                     image_size=64))[1])
-    return root
+def episodes(two_task_dataset):
+    """Two tasks, two episodes each (one held out for validation by val_fraction 0.25)."""
+    return two_task_dataset
 
 
 @pytest.fixture

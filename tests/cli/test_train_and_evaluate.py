@@ -9,10 +9,9 @@ import pytest
 from typer.testing import CliRunner
 
 from clap_cli.main import app
-from clap_core.data.collect import CollectConfig, collect
 
 runner = CliRunner()
-TASKS = "push_button+0,open_drawer+0"
+TASKS = "push_button+0,open_drawer+0"  # the variations of the two_task_dataset fixture (tests/conftest.py)
 PLANNER_YAML = """model: tiny
 image_size: 56
 val_samples: 2
@@ -39,12 +38,9 @@ def invoke(*args):
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, two_task_dataset):
     root = tmp_path_factory.mktemp("clap-e2e")
-    data = root / "data"
-    list(collect(data, CollectConfig(tasks=tuple(TASKS.split(",")), episodes_per_variation=2, image_size=64,
-                                     followup_observations=1))[1])
-    list(collect(data, CollectConfig(tasks=tuple(TASKS.split(",")), object_scenes=1, image_size=64))[1])
+    data = two_task_dataset
     (root / "planner.yaml").write_text(PLANNER_YAML)
     (root / "actor.yaml").write_text(ACTOR_YAML)
     invoke("finetune-planner", data, "--config", root / "planner.yaml", "--out", root / "planner")
@@ -53,15 +49,15 @@ def runs(tmp_path_factory):
     return root
 
 
-def test_training_commands_write_run_folders(runs):
+def test_training_commands_write_run_folders(runs, two_task_dataset):
     for name, kind in (("planner", "planner"), ("actor", "actor"), ("rvt2", "rvt2")):
         config = json.loads((runs / name / "config.json").read_text())
-        assert config["optim"]["steps"] == 2 and config["job"]["data_dir"] == str(runs / "data")
+        assert config["optim"]["steps"] == 2 and config["job"]["data_dir"] == str(two_task_dataset)
         assert (runs / name / "model" / "training_state.pt").exists() and (runs / name / "curves.png").exists()
         assert [r["step"] for r in map(json.loads, (runs / name / "metrics.jsonl").read_text().splitlines())
                 if "loss" in r] == [1, 2]
     assert json.loads((runs / "rvt2" / "config.json").read_text())["job"]["baseline"] == "rvt2"
-    again = runner.invoke(app, ["train-actor", str(runs / "data"), "--config", str(runs / "actor.yaml"),
+    again = runner.invoke(app, ["train-actor", str(two_task_dataset), "--config", str(runs / "actor.yaml"),
                                 "--out", str(runs / "actor")])
     assert again.exit_code == 2 and "--resume" in again.output  # a trained run is never silently overwritten
 
@@ -72,7 +68,7 @@ def test_training_commands_write_run_folders(runs):
     ("actor-oracle", ["--policy", "clap", "--planner", "{planner}", "--actor", "oracle"]),
     ("rvt2", ["--policy", "rvt2", "--checkpoint", "{rvt2}"]),
 ])
-def test_evaluate_runs_records_and_resumes(runs, name, options):
+def test_evaluate_runs_records_and_resumes(runs, two_task_dataset, name, options):
     out = runs / "eval" / name
     options = [o.format(planner=runs / "planner", actor=runs / "actor", rvt2=runs / "rvt2") for o in options]
     command = ["evaluate", "--tasks", TASKS, "--seeds", "200", "--episodes", "1", "--max-steps", "2",
@@ -89,10 +85,10 @@ def test_evaluate_runs_records_and_resumes(runs, name, options):
     config = json.loads((out / "config.json").read_text())
     recorded = config["policy_runs"]
     if name == "rvt2":
-        assert recorded["checkpoint"]["data_dir"] == str(runs / "data")
+        assert recorded["checkpoint"]["data_dir"] == str(two_task_dataset)
     else:
         assert recorded["planner"] == "oracle" or recorded["planner"]["plan_levels"] == ["train"]
-        assert recorded["actor"] == "oracle" or recorded["actor"]["data_dir"] == str(runs / "data")
+        assert recorded["actor"] == "oracle" or recorded["actor"]["data_dir"] == str(two_task_dataset)
     # resume: a finished folder runs nothing again; a lost unit is run again, alone
     invoke(*command)
     assert len((out / "results.jsonl").read_text().splitlines()) == 2
