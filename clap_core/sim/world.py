@@ -110,6 +110,11 @@ class World:
         self.descriptions[name] = description or name.replace("_", " ")
         return body_id
 
+    def remove(self, name: str) -> None:
+        """Take a registered body out of the simulation (a rejected placement)."""
+        pb.removeBody(self.bodies.pop(name), physicsClientId=self.client)
+        del self.descriptions[name]
+
     def scene_objects(self) -> dict[str, int]:
         """Bodies placed by the task: everything but the floor, the table and the robot."""
         return {n: b for n, b in self.bodies.items() if n not in ("floor", "table", "robot")}

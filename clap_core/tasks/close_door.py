@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import LanguagePlan
-from .hinge_motion import load_opened, release_part
+from .hinge_motion import release_part
 from .open_door import DoorTask, OpenDoor
 from .registry import register
 
@@ -22,6 +22,7 @@ class CloseDoor(DoorTask):
 
     name = "close_door"
     variations = dict(OpenDoor.variations)
+    initial_angle = INITIAL_ANGLE
 
     def instructions(self):
         return ["close the door", "push the door shut", "swing the door closed",
@@ -30,13 +31,6 @@ class CloseDoor(DoorTask):
     def plan(self):
         return LanguagePlan((("move in front of the door handle", "grasp the door handle",
                               "push the door handle down", "push the door closed", "let go of the door handle"),))
-
-    def build(self, env, rng):
-        def load():
-            self.door = self.load_placed_door(env, rng)
-            return self.door.body, self.door.leaf
-
-        env.world.add("door", load_opened(env, rng, load, INITIAL_ANGLE))
 
     def success(self, env):
         return self.door.angle(env.world) < CLOSED_TOLERANCE

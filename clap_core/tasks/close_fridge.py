@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..sim.assets.appliances import FRIDGE, hinged_box
 from .base import LanguagePlan
 from .hinged_panels import CloseApplianceDoor
@@ -15,6 +17,7 @@ class CloseFridge(CloseApplianceDoor):
     # at the back of the table and a little to the hinge's side, so the open door swings clear of the robot
     x_range = (0.46, 0.54)
     y_range = (-0.04, 0.12)
+    max_yaw = np.radians(45.0)  # RLBench's close_fridge: +-pi/4
 
     def instructions(self):
         return ["close the fridge", "shut the fridge door", "push the fridge door closed",

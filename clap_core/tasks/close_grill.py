@@ -15,6 +15,7 @@ class CloseGrill(CloseLidTask):
     name = "close_grill"
     variations = {0: grill(GRILL)}
     x_range = (0.10, 0.20)  # near the robot, as the laptop: the hand works behind the open hood
+    max_yaw = np.radians(90.0)  # RLBench's close_grill: +-pi/2
     initial_angle = (np.radians(70.0), np.radians(95.0))
     push_from_hinge = 0.75  # the hand stays clear of the handle on the hood's front
     finger_tilt = 0.0  # the hood starts at most 5 degrees past upright, so fingers pointing down clear its edge

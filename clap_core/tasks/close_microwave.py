@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..sim.assets.appliances import MICROWAVE, hinged_box
 from .base import LanguagePlan
 from .hinged_panels import CloseApplianceDoor
@@ -13,6 +15,7 @@ class CloseMicrowave(CloseApplianceDoor):
     name = "close_microwave"
     variations = {0: hinged_box(MICROWAVE)}
     x_range = (0.42, 0.50)
+    max_yaw = np.radians(22.5)  # RLBench's close_microwave: +-pi/8
 
     def instructions(self):
         return ["close the microwave", "shut the microwave door", "push the microwave door closed",

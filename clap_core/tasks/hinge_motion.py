@@ -16,10 +16,11 @@ import numpy as np
 import pybullet as pb
 
 from ..errors import SceneError
+from ..sim.motion import MotionPlanner
 from ..sim.robot import HOME
 from ..sim.transforms import matrix_from_quat, quat_from_matrix
 from ..sim.world import World
-from .base import Keyframe
+from .base import Keyframe, Task
 from .skills import Objects, keyframe
 
 # A chord of a 12 degree arc strays from the circle by 0.5% of the radius (1 mm at 20 cm).
@@ -27,21 +28,46 @@ MAX_ARC_STEP = np.radians(12.0)
 PRE_GRASP_DISTANCE = 0.08  # m back along the approach axis
 ROBOT_CLEARANCE = 0.03  # an opened part keeps this far from the robot at its home pose
 PLACEMENT_TRIES = 100
+# The expert is dry-run with this many planner streams: the first keyframe's IK solution depends on the
+# planner's random seeds, and the Cartesian moves after it on that solution, so one lucky stream is not enough.
+DRY_RUNS = 2
 
 
-def load_opened(env, rng: np.random.Generator, load: Callable[[], tuple[int, int]],
-                angle_range: tuple[float, float]) -> int:
-    """A hinged body for a reverse action (close the door...): `load()` places it (seeded from `rng`) and
-    returns (body, joint); the joint is set to a seeded angle in `angle_range`, and both are resampled
-    until the opened part is clear of the robot's home pose, which it would otherwise rest against."""
-    client = env.world.client
+def place_feasibly(env, task: Task, rng: np.random.Generator, name: str, load: Callable[[], tuple[int, int]],
+                   angle_range: tuple[float, float] = (0.0, 0.0)) -> int:
+    """A hinged body registered under `name`: `load()` places it (seeded from `rng`) and returns (body,
+    joint); the joint is set to a seeded angle in `angle_range`. All of it is drawn again until the part
+    is clear of the robot's home pose (an opened part would otherwise rest against it) and every keyframe
+    of the task's expert has a motion plan. RLBench likewise redraws a placement whose waypoints its
+    planner cannot reach; that is what makes its wide yaw ranges workable for a fixed-base arm."""
+    world = env.world
     for _ in range(PLACEMENT_TRIES):
         body, joint = load()
-        pb.resetJointState(body, joint, rng.uniform(*angle_range), physicsClientId=client)
-        if not pb.getClosestPoints(body, env.robot.id, ROBOT_CLEARANCE, physicsClientId=client):
+        pb.resetJointState(body, joint, rng.uniform(*angle_range), physicsClientId=world.client)
+        world.add(name, body)
+        if (not pb.getClosestPoints(body, env.robot.id, ROBOT_CLEARANCE, physicsClientId=world.client)
+                and all(expert_has_plans(env, task, rng) for _ in range(DRY_RUNS))):
             return body
-        pb.removeBody(body, physicsClientId=client)
-    raise SceneError("could not place the opened part clear of the robot")
+        world.remove(name)
+    raise SceneError(f"could not place the {name} clear of the robot with a feasible expert")
+
+
+def expert_has_plans(env, task: Task, rng: np.random.Generator) -> bool:
+    """Whether each of the expert's keyframes, planned on the scene as it stands, has a motion plan from
+    where the one before it ends. Nothing moves: the arm is teleported along the plans and put back. The
+    experts that use this plan every keyframe from the part's pose, so the dry run sees their poses."""
+    robot = env.robot
+    planner = MotionPlanner(env.world, robot, env.config.motion, np.random.default_rng(rng.integers(2**63)))
+    start = robot.joints()
+    try:
+        for kf in task.expert(env):
+            path, _ = planner.plan(kf.action)
+            if path is None:
+                return False
+            robot.reset_joints(path[-1])
+        return True
+    finally:
+        robot.reset_joints(start)
 
 
 @dataclass(frozen=True)

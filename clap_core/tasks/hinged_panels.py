@@ -9,8 +9,11 @@
 - carry a door open by its handle (open_fridge, open_microwave): grasp the handle and turn the grasp
   pose about the hinge's true axis (hinge_motion), so the hand keeps its hold while the door swings.
 
-The appliance stands at a seeded place and yaw with its part at a seeded angle. Pushes and lifts keep
-one hand orientation throughout; only the carry turns the wrist with the door.
+The appliance stands at a seeded place and yaw with its part at a seeded angle: the yaw over RLBench's
+base_rotation_bounds for the task, the place in a smaller region than RLBench's whole workspace (where the
+arm reaches the part), both redrawn until the expert's keyframes have motion plans, as RLBench redraws a
+placement whose waypoints it cannot reach. Pushes and lifts keep one hand orientation throughout; only the
+carry turns the wrist with the door.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from ..sim.robot import HOME
 from ..sim.transforms import gripper_quat, matrix_from_quat, quat_from_yaw, top_down_quat
 from ..sim.world import TABLE_HEIGHT, World
 from .base import Task
-from .hinge_motion import (arc_angles, arc_keyframes, arc_poses, backed_off, grasp_part, load_opened, pose_on_link,
+from .hinge_motion import (arc_angles, arc_keyframes, arc_poses, backed_off, grasp_part, place_feasibly, pose_on_link,
                            revolute_axis, rotation_matrices)
 from .skills import keyframe, up
 
@@ -70,7 +73,7 @@ class HingedPartTask(Task):
 
     x_range: ClassVar[tuple[float, float]]  # appliance centre, world x
     y_range: ClassVar[tuple[float, float]] = (-0.12, 0.12)
-    max_yaw: ClassVar[float] = np.radians(20.0)
+    max_yaw: ClassVar[float]  # the appliance's yaw is drawn from +-max_yaw (RLBench's base_rotation_bounds)
     initial_angle: ClassVar[tuple[float, float]]  # how far the part starts open, rad
 
     @property
@@ -90,11 +93,10 @@ class HingedPartTask(Task):
             xy = (rng.uniform(*self.x_range), rng.uniform(*self.y_range))
             quat = quat_from_yaw(rng.uniform(-self.max_yaw, self.max_yaw))
             body = load_urdf(world, appliance.urdf, (*xy, TABLE_HEIGHT), tuple(quat), fixed=True)
-            return body, link_index(world, body, appliance.panel.link)
+            self.joint = link_index(world, body, appliance.panel.link)  # the expert's dry run needs it
+            return body, self.joint
 
-        body = load_opened(env, rng, load, self.initial_angle)
-        world.add(appliance.name, body)
-        self.joint = link_index(world, body, appliance.panel.link)
+        place_feasibly(env, self, rng, appliance.name, load, self.initial_angle)
 
     def angle(self, env) -> float:
         """The part's joint angle: 0 shut, positive open."""

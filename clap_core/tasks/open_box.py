@@ -1,5 +1,9 @@
 """open_box and open_box2: take the tab on the front edge of the box's lid and swing the lid up around its
-back hinge. `LiddedBoxTask` holds what the box tasks share (close_box, take_shoes_out_of_box)."""
+back hinge. `LiddedBoxTask` holds what the box tasks share (close_box, take_shoes_out_of_box).
+
+As RLBench's: success is the lid turned past 90 degrees, and the box's yaw is drawn from +-22.5 degrees.
+Its place is drawn from a region nearer the robot than RLBench's whole workspace, and redrawn (with the
+yaw) until the expert's keyframes have motion plans, as RLBench redraws infeasible placements."""
 
 from __future__ import annotations
 
@@ -11,12 +15,12 @@ from ..sim.assets.box_lid import BoxParams, LiddedBox, load_lidded_box
 from ..sim.transforms import gripper_quat, matrix_from_quat
 from ..sim.world import TABLE_HEIGHT
 from .base import Keyframe, LanguagePlan, Task
-from .hinge_motion import (MAX_ARC_STEP, arc_keyframes, grasp_part, grasp_reachable, pose_on_link, release_part,
-                           revolute_axis)
+from .hinge_motion import (MAX_ARC_STEP, arc_keyframes, grasp_part, grasp_reachable, place_feasibly, pose_on_link,
+                           release_part, revolute_axis)
 from .registry import register
 
-OPEN_ANGLE = np.radians(60.0)  # success: the lid turned at least this far
-LIFT_TO = np.radians(80.0)
+OPEN_ANGLE = np.radians(90.0)  # success: the lid turned past upright, RLBench's open_box threshold
+LIFT_TO = np.radians(105.0)  # past upright: let go, the lid would fall back onto its stop, not shut
 TAB_GRIP_DEPTH = 0.015  # grasp point in from the tab's outer end: the hand stays clear of the lid's edge
 
 # The instance open_box2 generalises to: deeper, narrower and lower, a thicker lid, a round pull instead of
@@ -30,7 +34,8 @@ class LiddedBoxTask(Task):
     """A box with a hinged lid on the table, turned towards the robot; the expert works the lid by its tab."""
 
     placement: ClassVar[tuple[tuple[float, float], tuple[float, float]]] = ((0.18, -0.20), (0.34, 0.20))
-    max_yaw: ClassVar[float] = np.radians(20.0)
+    max_yaw: ClassVar[float] = np.radians(22.5)  # RLBench's open_box, close_box, take_shoes_out_of_box: +-pi/8
+    initial_angle: ClassVar[tuple[float, float]] = (0.0, 0.0)  # how far the lid starts open, rad
     box: LiddedBox
 
     @property
@@ -38,8 +43,11 @@ class LiddedBoxTask(Task):
         return self.param
 
     def build(self, env, rng):
-        self.box = self.load_placed_box(env, rng)
-        env.world.add("box", self.box.body)
+        def load():
+            self.box = self.load_placed_box(env, rng)
+            return self.box.body, self.box.lid
+
+        place_feasibly(env, self, rng, "box", load, self.initial_angle)
 
     def load_placed_box(self, env, rng) -> LiddedBox:
         """The box at a seeded place (its bottom centre) and yaw, shut."""

@@ -1,5 +1,9 @@
 """open_door and open_door2: push the door's lever handle down to unlatch it, then pull the door open
-around its hinge. `DoorTask` holds what the door tasks share (close_door reverses the motion)."""
+around its hinge. `DoorTask` holds what the door tasks share (close_door reverses the motion).
+
+As RLBench's door tasks, the door's yaw is drawn from +-45 degrees; its place from a region at the back of
+the table rather than RLBench's whole workspace, redrawn (with the yaw) until the expert's keyframes have
+motion plans, as RLBench redraws infeasible placements. Success needs 30 degrees open (RLBench: 25)."""
 
 from __future__ import annotations
 
@@ -11,7 +15,7 @@ from ..sim.assets.door import Door, DoorParams, load_door
 from ..sim.transforms import gripper_quat
 from ..sim.world import TABLE_HEIGHT
 from .base import Keyframe, LanguagePlan, Task
-from .hinge_motion import arc_keyframes, grasp_part, pose_on_link, revolute_axis
+from .hinge_motion import arc_keyframes, grasp_part, place_feasibly, pose_on_link, revolute_axis
 from .registry import register
 
 OPEN_ANGLE = np.radians(30.0)  # success: the leaf turned at least this far
@@ -23,7 +27,6 @@ PRESS_STEP = np.radians(20.0)  # two moves: the grasp is 6.5 cm from the spindle
 GRASP_PITCH = np.radians(50.0)
 GRASP_IN_LEVER = gripper_quat((np.cos(GRASP_PITCH), 0.0, -np.sin(GRASP_PITCH)),
                               (np.sin(GRASP_PITCH), 0.0, np.cos(GRASP_PITCH)))
-MAX_YAW = np.radians(20.0)
 
 # The instance open_door2 generalises to: wider and lower, hinged on the other side, a lower return lever
 # on a round rose, other colours.
@@ -40,17 +43,22 @@ class DoorTask(Task):
 
     # the door's foot centre (x, y) between two corners: the leaf sweeps towards the robot
     placement: ClassVar[tuple[tuple[float, float], tuple[float, float]]] = ((0.42, -0.10), (0.50, 0.10))
+    max_yaw: ClassVar[float] = np.radians(45.0)  # RLBench's open_door and close_door: +-pi/4
+    initial_angle: ClassVar[tuple[float, float]] = (0.0, 0.0)  # how far the leaf starts open, rad
     door: Door
 
     def build(self, env, rng):
-        self.door = self.load_placed_door(env, rng)
-        env.world.add("door", self.door.body)
+        def load():
+            self.door = self.load_placed_door(env, rng)
+            return self.door.body, self.door.leaf
+
+        place_feasibly(env, self, rng, "door", load, self.initial_angle)
 
     def load_placed_door(self, env, rng) -> Door:
         """This variation's door at a seeded place and yaw, shut."""
         (x0, y0), (x1, y1) = self.placement
         position = (rng.uniform(x0, x1), rng.uniform(y0, y1), TABLE_HEIGHT)
-        return load_door(env.world, self.param, position, rng.uniform(-MAX_YAW, MAX_YAW))
+        return load_door(env.world, self.param, position, rng.uniform(-self.max_yaw, self.max_yaw))
 
     def _lever_grasp(self, env) -> tuple[np.ndarray, np.ndarray]:
         """The grasp pose on the lever bar, from the lever link's true pose."""

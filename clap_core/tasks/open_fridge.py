@@ -15,7 +15,8 @@ from .registry import register
 class OpenFridge(OpenPartTask):
     name = "open_fridge"
     variations = {0: hinged_box(FRIDGE)}
-    x_range, y_range = CloseFridge.x_range, CloseFridge.y_range  # where the fridge stands in training
+    # where the fridge stands in training
+    x_range, y_range, max_yaw = CloseFridge.x_range, CloseFridge.y_range, CloseFridge.max_yaw
     open_angle = np.radians(70.0)  # RLBench's open_fridge threshold
     grip_tilt = np.radians(85.0)
     target_angle = np.radians(90.0)

@@ -1,4 +1,7 @@
-"""open_laptop_lid (L3, the other action on a trained part): lift the training laptop's shut lid open."""
+"""open_laptop_lid (L3, the other action on a trained part): lift the training laptop's shut lid open.
+
+Differs from RLBench: the yaw range of close_laptop_lid (+-45 degrees; RLBench's laptop takes any yaw its
+waypoints reach), and a stricter success (see open_angle)."""
 
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ class OpenLaptopLid(LiftLidTask):
     # fingertips down under the lip this low
     x_range = (0.22, 0.32)
     # RLBench's own check is any motion at all; a screen tilted up past 1.2 rad (69 degrees) faces the user
+    max_yaw = np.radians(45.0)
     open_angle = 1.2
     target_angle = np.radians(100.0)  # past upright: the lid then stays open when let go
 

@@ -16,7 +16,8 @@ from .registry import register
 class OpenMicrowave(OpenPartTask):
     name = "open_microwave"
     variations = {0: hinged_box(MICROWAVE)}
-    x_range, y_range = CloseMicrowave.x_range, CloseMicrowave.y_range  # where the microwave stands in training
+    # where the microwave stands in training
+    x_range, y_range, max_yaw = CloseMicrowave.x_range, CloseMicrowave.y_range, CloseMicrowave.max_yaw
     open_angle = np.radians(80.0)  # RLBench's open_microwave threshold
     grip_tilt = np.radians(85.0)
     target_angle = np.radians(90.0)

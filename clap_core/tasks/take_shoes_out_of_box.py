@@ -11,7 +11,7 @@ from ..sim.assets.urdf import load_urdf
 from ..sim.robot import HOME
 from ..sim.transforms import gripper_quat, quat_from_yaw, rot_z, yaw_of
 from .base import LanguagePlan
-from .open_box import OPEN_ANGLE, LiddedBoxTask
+from .open_box import LiddedBoxTask
 from .registry import register
 from .skills import pick, place
 
@@ -27,6 +27,8 @@ SHOE_BOX = BoxParams(size=(SHOE.length + 2 * (END_GAP + WALL), SHOE_SPACING + 2 
                      wall=WALL, lid_thickness=0.012, body_rgba=(0.93, 0.50, 0.16, 1.0),
                      lid_rgba=(0.96, 0.60, 0.24, 1.0), tab_rgba=(0.25, 0.25, 0.27, 1.0))
 SHOE_JITTER = 0.01  # m along the box's depth, where each shoe lies
+# RLBench checks only the shoes and an empty gripper; this project also wants the lid left open, not fallen shut
+LID_OPEN_ANGLE = np.radians(60.0)
 LIFT_LID_TO = np.radians(90.0)  # upright over the back wall, clear of the hand reaching the far heel
 LID_STEP = np.radians(15.0)  # six chords (3 mm off the arc at the tab): the episode stays within 25 keyframes
 # The hand reaches 3.5 cm above the grasp point and 10.6 cm to either side of it along the fingers' axis.
@@ -45,7 +47,6 @@ class TakeShoesOutOfBox(LiddedBoxTask):
     variations = {0: SHOE_BOX}
     # room on both sides of the box for a shoe, within the workspace and the Panda's reach
     placement = ((0.22, -0.06), (0.30, 0.06))
-    max_yaw = np.radians(15.0)
 
     def instructions(self):
         return ["take the shoes out of the box", "open the shoe box and take both shoes out",
@@ -61,8 +62,9 @@ class TakeShoesOutOfBox(LiddedBoxTask):
                               "let go of the lid"), take_out("first"), take_out("second")))
 
     def build(self, env, rng):
-        super().build(env, rng)
-        box = self.box
+        # no dry run of the expert here: it needs the shoes, which go in after the box
+        box = self.box = self.load_placed_box(env, rng)
+        env.world.add("box", box.body)
         heel_to_front = rng.random() < 0.5  # which way the head-to-toe pair lies
         self.shoes = []
         for index, (name, side) in enumerate((("first_shoe", -1.0), ("second_shoe", 1.0))):
@@ -75,7 +77,8 @@ class TakeShoesOutOfBox(LiddedBoxTask):
                             for side in (-1.0, 1.0)]
 
     def success(self, env):
-        return self.box.angle(env.world) > OPEN_ANGLE and all(self._set_down_outside(env, shoe) for shoe in self.shoes)
+        return (self.box.angle(env.world) > LID_OPEN_ANGLE
+                and all(self._set_down_outside(env, shoe) for shoe in self.shoes))
 
     def _set_down_outside(self, env, shoe: int) -> bool:
         """The shoe rests on the table, let go of, and not over the box."""

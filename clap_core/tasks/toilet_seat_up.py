@@ -15,6 +15,7 @@ class ToiletSeatUp(LiftLidTask):
     name = "toilet_seat_up"
     variations = {0: toilet(TOILET)}
     x_range = (0.25, 0.33)
+    max_yaw = np.radians(45.0)  # RLBench's toilet_seat_up: +-pi/4
     open_angle = 1.40  # RLBench's toilet_seat_up threshold (80 degrees)
     target_angle = np.radians(95.0)  # past upright: the lid then falls back against the cistern
 

@@ -27,7 +27,7 @@ class BoxParams:
     lid_overhang: float = 0.006  # the lid's lip beyond the walls
     tab_size: tuple[float, float, float] = (0.065, 0.024, 0.012)  # protrusion (x), width (y), thickness (z)
     tab_shape: str = "flat"  # "round": a disc as wide as the tab, at its outer end
-    open_limit: float = np.radians(110.0)
+    open_limit: float = np.radians(150.0)  # a strap's stop, as RLBench's box: close_box starts from there
     body_rgba: Rgba = (0.30, 0.42, 0.55, 1.0)  # painted, to stand out from the wooden table
     lid_rgba: Rgba = (0.38, 0.50, 0.64, 1.0)
     tab_rgba: Rgba = (0.25, 0.25, 0.27, 1.0)
