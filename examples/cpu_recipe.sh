@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# CLAP end to end on 2 CPU cores (about two hours): collect a small training set of three tasks (8 training
+# variations), fine-tune the tiny planner, train the tiny actor and the RVT-2 baseline on the same data, then
+# score CLAP, CLAP with the expert's keypoints (--planner oracle) and RVT-2 on those 8 L1 variations and the
+# 8 L2 variations that give the same tasks new colours.
+#   bash examples/cpu_recipe.sh                 # everything under runs/cpu-recipe
+#   OUT=/tmp/r EPISODES=5 PLANNER_STEPS=200 ACTOR_STEPS=200 RVT2_STEPS=100 bash examples/cpu_recipe.sh   # quicker
+# Every step resumes: rerunning the script skips what is done (collect and evaluate resume; a finished
+# training run is kept).
+set -euo pipefail
+OUT=${OUT:-runs/cpu-recipe}
+EPISODES=${EPISODES:-10}          # demonstrations per training variation (GemBench's paper setting: 20 or 100)
+OBJECT_SCENES=${OBJECT_SCENES:-10}
+IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
+WORKERS=${WORKERS:-2}
+# what the measured run used; the three trainings share the 2 cores for about an hour (RVT-2's two stages
+# cost about twice the actor per step, so it gets fewer steps in the same time)
+PLANNER_STEPS=${PLANNER_STEPS:-2000}
+ACTOR_STEPS=${ACTOR_STEPS:-2500}
+RVT2_STEPS=${RVT2_STEPS:-1200}
+EVAL_SEEDS=${EVAL_SEEDS:-200}
+EVAL_EPISODES=${EVAL_EPISODES:-5}
+
+L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
+L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
+
+clap collect "$OUT/data" --tasks "$L1" --episodes-per-variation "$EPISODES" --image-size "$IMAGE" --workers "$WORKERS"
+clap collect "$OUT/data" --tasks "$L1" --object-scenes "$OBJECT_SCENES" --image-size "$IMAGE" --workers "$WORKERS"
+# GemBench's validation seed is 100: held-out episodes of the same variations
+clap collect "$OUT/val" --tasks "$L1" --episodes-per-variation 2 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
+
+train() {  # a finished run folder is kept; an interrupted one resumes
+  local out=$1; shift
+  if [ -f "$out/model/training_state.pt" ]; then "$@" --out "$out" --resume; else "$@" --out "$out"; fi
+}
+# independent runs side by side, one torch thread each
+export OMP_NUM_THREADS=1
+train "$OUT/planner" clap finetune-planner "$OUT/data" --val-data "$OUT/val" --steps "$PLANNER_STEPS" & p1=$!
+train "$OUT/actor" clap train-actor "$OUT/data" --val-data "$OUT/val" --steps "$ACTOR_STEPS" & p2=$!
+train "$OUT/rvt2" clap train-actor "$OUT/data" --val-data "$OUT/val" --baseline rvt2 --steps "$RVT2_STEPS" & p3=$!
+wait $p1; wait $p2; wait $p3  # each wait fails the script if its run failed
+
+evaluate() {
+  local name=$1; shift
+  clap evaluate --tasks "$L1,$L2" --seeds "$EVAL_SEEDS" --episodes "$EVAL_EPISODES" --image-size "$IMAGE" \
+    --workers "$WORKERS" --videos 1 --out "$OUT/eval/$name" "$@"
+}
+evaluate clap --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
+evaluate planner-oracle --policy clap --planner oracle --actor "$OUT/actor"
+evaluate rvt2 --policy rvt2 --checkpoint "$OUT/rvt2"
