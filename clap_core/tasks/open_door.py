@@ -1,9 +1,13 @@
 """open_door and open_door2: push the door's lever handle down to unlatch it, then pull the door open
 around its hinge. `DoorTask` holds what the door tasks share (close_door reverses the motion).
 
-As RLBench's door tasks, the door's yaw is drawn from +-45 degrees; its place from a region at the back of
-the table rather than RLBench's whole workspace, redrawn (with the yaw) until the expert's keyframes have
-motion plans, as RLBench redraws infeasible placements. Success needs 30 degrees open (RLBench: 25)."""
+Differs from RLBench: the door's yaw is drawn from +-20 degrees, not RLBench's +-45. At +-45 a few percent
+of scenes fail (open_door 2 of 30, close_door scene 600000, open_door2 scene 0): the arm reaches the lever
+on an IK branch whose redundant joints (j1, j3) drift to their limits along the pull's or push's Cartesian
+chords, though a dry run of the expert on another branch had passed. The place is drawn from a region at
+the back of the table rather than RLBench's whole workspace, redrawn (with the yaw) until the expert's
+keyframes have motion plans, as RLBench redraws infeasible placements. Success needs 30 degrees open
+(RLBench: 25)."""
 
 from __future__ import annotations
 
@@ -43,7 +47,7 @@ class DoorTask(Task):
 
     # the door's foot centre (x, y) between two corners: the leaf sweeps towards the robot
     placement: ClassVar[tuple[tuple[float, float], tuple[float, float]]] = ((0.42, -0.10), (0.50, 0.10))
-    max_yaw: ClassVar[float] = np.radians(45.0)  # RLBench's open_door and close_door: +-pi/4
+    max_yaw: ClassVar[float] = np.radians(20.0)  # RLBench's: +-pi/4 (see the module's docstring)
     initial_angle: ClassVar[tuple[float, float]] = (0.0, 0.0)  # how far the leaf starts open, rad
     door: Door
 
