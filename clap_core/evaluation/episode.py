@@ -35,9 +35,9 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
     except SceneError as e:  # the same seed fails for every policy, so comparisons stay fair
         return EpisodeResult(env.task.id, seed, False, 0, f"scene_error: {e}", time.perf_counter() - start)
     observation = env.observe(render)
+    policy.reset(env)  # before after_reset: a video's first frame must not show the last episode's plan
     if after_reset is not None:
         after_reset()
-    policy.reset(env)
     history = History()
     reason = ""
     while True:
