@@ -23,6 +23,7 @@ class CloseDoor(DoorTask):
     name = "close_door"
     variations = dict(OpenDoor.variations)
     initial_angle = INITIAL_ANGLE
+    swing_to = 0.0
 
     def instructions(self):
         return ["close the door", "push the door shut", "swing the door closed",
@@ -37,6 +38,5 @@ class CloseDoor(DoorTask):
 
     def expert(self, env):
         reach, grasp, press, push, release = self.plan().steps
-        yield from self.grasp_and_press_lever(env, (reach, grasp, press))
-        yield from self.swing_leaf(env, 0.0, push)
-        yield from release_part(*self._lever_grasp(env), release, self._handle_objects(env))
+        held = yield from self.work_lever(env, (reach, grasp, press, push))
+        yield from release_part(*held, release, self._handle_objects(env))

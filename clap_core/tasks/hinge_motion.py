@@ -34,18 +34,21 @@ DRY_RUNS = 2
 
 
 def place_feasibly(env, task: Task, rng: np.random.Generator, name: str, load: Callable[[], tuple[int, int]],
-                   angle_range: tuple[float, float] = (0.0, 0.0)) -> int:
+                   angle_range: tuple[float, float] = (0.0, 0.0),
+                   expert_expects_success: Callable[[], bool] | None = None) -> int:
     """A hinged body registered under `name`: `load()` places it (seeded from `rng`) and returns (body,
     joint); the joint is set to a seeded angle in `angle_range`. All of it is drawn again until the part
-    is clear of the robot's home pose (an opened part would otherwise rest against it) and every keyframe
-    of the task's expert has a motion plan. RLBench likewise redraws a placement whose waypoints its
-    planner cannot reach; that is what makes its wide yaw ranges workable for a fixed-base arm."""
+    is clear of the robot's home pose (an opened part would otherwise rest against it), the expert's own
+    check (`expert_expects_success`, if given) passes, and every keyframe of the task's expert has a
+    motion plan. RLBench likewise redraws a placement whose waypoints its planner cannot reach; that is
+    what makes its wide yaw ranges workable for a fixed-base arm."""
     world = env.world
     for _ in range(PLACEMENT_TRIES):
         body, joint = load()
         pb.resetJointState(body, joint, rng.uniform(*angle_range), physicsClientId=world.client)
         world.add(name, body)
         if (not pb.getClosestPoints(body, env.robot.id, ROBOT_CLEARANCE, physicsClientId=world.client)
+                and (expert_expects_success is None or expert_expects_success())
                 and all(expert_has_plans(env, task, rng) for _ in range(DRY_RUNS))):
             return body
         world.remove(name)
@@ -126,8 +129,28 @@ def arc_keyframes(axis: HingeAxis, position, quaternion, start: float, stop: flo
     `start`, around `axis` until the joint is at `stop`. They ignore collisions: the held part is meant to
     touch the gripper, and its path is fixed by the hinge."""
     positions, quaternions = arc_poses(axis, position, quaternion, arc_angles(start, stop, max_step) - start)
+    return carry_keyframes(positions, quaternions, step, objects, subtask)
+
+
+def carry_keyframes(positions, quaternions, step: str, objects: Objects, subtask: int = 0) -> list[Keyframe]:
+    """Closed-gripper, collision-ignoring keyframes through grasp poses that a held part's hinges fix."""
     return [keyframe(p, q, False, step, objects, ignore_collisions=True, subtask=subtask)
             for p, q in zip(positions, quaternions)]
+
+
+def joint_margin_along(robot, positions, quaternions, first: np.ndarray | None = None) -> float:
+    """The least distance (rad) of any arm joint from its limits along a sequence of grasp poses, or -inf
+    where the arm cannot follow. IK runs as the motion planner will: the first pose from the current and
+    home configurations (or `first`, the configuration a planner chose for it), then each seeded only from
+    the one before, as a Cartesian move tracks it."""
+    seeds, margin = [robot.joints(), np.asarray(HOME)], np.inf
+    for i, (p, qt) in enumerate(zip(positions, quaternions)):
+        q = first if i == 0 and first is not None else robot.inverse(p, qt, seeds)
+        if q is None:
+            return -np.inf
+        margin = min(margin, float(np.min(np.minimum(q - robot.lower, robot.upper - q))))
+        seeds = [q]
+    return margin
 
 
 def backed_off(position, quaternion, distance: float = PRE_GRASP_DISTANCE) -> np.ndarray:

@@ -27,12 +27,11 @@ import pybullet as pb
 
 from ..sim.assets import link_index, load_urdf
 from ..sim.assets.appliances import Appliance, Grip, HingedPanel
-from ..sim.robot import HOME
 from ..sim.transforms import gripper_quat, matrix_from_quat, quat_from_yaw, top_down_quat
 from ..sim.world import TABLE_HEIGHT, World
 from .base import Task
-from .hinge_motion import (arc_angles, arc_keyframes, arc_poses, backed_off, grasp_part, place_feasibly, pose_on_link,
-                           revolute_axis, rotation_matrices)
+from .hinge_motion import (arc_angles, arc_keyframes, arc_poses, backed_off, grasp_part, joint_margin_along,
+                           place_feasibly, pose_on_link, revolute_axis, rotation_matrices)
 from .skills import keyframe, up
 
 CLOSED_TOLERANCE = 0.1  # rad: a part this near its closed angle (0) counts as shut
@@ -254,22 +253,13 @@ class CarryPartTask(HingedPartTask):
         return point, max(rolls, key=lambda q: self._joint_margin(env, *pose_on_link(world, body, link, point, q)))
 
     def _joint_margin(self, env, position, quat) -> float:
-        """The least distance (rad) of any arm joint from its limits while the grasp at (position, quat)
-        turns with the part, or -inf where the arm cannot follow. IK runs along the keyframes as the
-        motion planner will: the pre-grasp from the current and home configurations, then each keyframe
-        seeded only from the one before, as a Cartesian move tracks it."""
-        robot, world = env.robot, env.world
+        """How far the arm's joints stay from their limits (`joint_margin_along`) from the pre-grasp of
+        the grasp at (position, quat) through its turn with the part."""
+        world = env.world
         axis = revolute_axis(world, world.bodies[self.appliance.name], self.joint)
         turns = np.concatenate([[0.0], arc_angles(self.angle(env), self.target_angle) - self.angle(env)])
         positions, quats = arc_poses(axis, position, quat, turns)
-        seeds, margin = [robot.joints(), np.asarray(HOME)], np.inf
-        for p, qt in zip([backed_off(position, quat), *positions], [quat, *quats]):
-            q = robot.inverse(p, qt, seeds)
-            if q is None:
-                return -np.inf
-            margin = min(margin, float(np.min(np.minimum(q - robot.lower, robot.upper - q))))
-            seeds = [q]
-        return margin
+        return joint_margin_along(env.robot, [backed_off(position, quat), *positions], [quat, *quats])
 
     def _objects(self, env):
         """The appliance, its part and its handle, where they are now."""

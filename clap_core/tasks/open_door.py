@@ -1,25 +1,34 @@
 """open_door and open_door2: push the door's lever handle down to unlatch it, then pull the door open
 around its hinge. `DoorTask` holds what the door tasks share (close_door reverses the motion).
 
-Differs from RLBench: the door's yaw is drawn from +-20 degrees, not RLBench's +-45. At +-45 a few percent
-of scenes fail (open_door 2 of 30, close_door scene 600000, open_door2 scene 0): the arm reaches the lever
-on an IK branch whose redundant joints (j1, j3) drift to their limits along the pull's or push's Cartesian
-chords, though a dry run of the expert on another branch had passed. The place is drawn from a region at
-the back of the table rather than RLBench's whole workspace, redrawn (with the yaw) until the expert's
-keyframes have motion plans, as RLBench redraws infeasible placements. Success needs 30 degrees open
-(RLBench: 25)."""
+The door's yaw is drawn from RLBench's +-45 degrees. Over that range the arm can take the lever on an IK
+branch whose redundant joints (j1, j3) drift to their limits along the pull's or push's Cartesian chords,
+and which branch the planner takes at the pre-grasp depends on its random IK seeds. So the expert plans
+every pose from the scene as it stands (the dry run checks the poses it then moves through), takes the
+finger roll that keeps the joints farthest from their limits along the whole arc from the pre-grasp of
+several planner streams, and the door is redrawn unless that margin is comfortable. The redraws narrow
+the yaws that occur on the side towards the hinge: over 60 seeds each, open_door's right-hinged door
+stood at -25..41 degrees, open_door2's left-hinged one at -44..28, close_door's at -44..34.
+
+Differs from RLBench: the place is drawn from a region at the back of the table rather than RLBench's
+whole workspace, redrawn (with the yaw) until the expert's keyframes have motion plans, as RLBench redraws
+infeasible placements. Success needs 30 degrees open (RLBench: 25)."""
 
 from __future__ import annotations
 
+from functools import partial
 from typing import ClassVar
 
 import numpy as np
 
+from ..sim.action import Action
 from ..sim.assets.door import Door, DoorParams, load_door
+from ..sim.motion import MotionPlanner
 from ..sim.transforms import gripper_quat
 from ..sim.world import TABLE_HEIGHT
-from .base import Keyframe, LanguagePlan, Task
-from .hinge_motion import arc_keyframes, grasp_part, place_feasibly, pose_on_link, revolute_axis
+from .base import LanguagePlan, Task
+from .hinge_motion import (arc_angles, arc_poses, backed_off, carry_keyframes, grasp_part, joint_margin_along,
+                           place_feasibly, pose_on_link, revolute_axis)
 from .registry import register
 
 OPEN_ANGLE = np.radians(30.0)  # success: the leaf turned at least this far
@@ -27,10 +36,16 @@ PULL_TO = np.radians(45.0)
 PRESS_TO = np.radians(38.0)  # the latch clears the post from about 29 degrees
 PRESS_STEP = np.radians(20.0)  # two moves: the grasp is 6.5 cm from the spindle, so the chords stray < 1 mm
 # The gripper comes at the bar from the front and above, pitched down: a level approach this low would
-# drive the Panda's wrist (joint 6) to its limit. The fingers pinch the round bar across its length.
+# drive the Panda's wrist (joint 6) to its limit. The fingers pinch the round bar across its length, from
+# either side: the two finger rolls about the approach.
 GRASP_PITCH = np.radians(50.0)
-GRASP_IN_LEVER = gripper_quat((np.cos(GRASP_PITCH), 0.0, -np.sin(GRASP_PITCH)),
-                              (np.sin(GRASP_PITCH), 0.0, np.cos(GRASP_PITCH)))
+# A door is redrawn unless its lever path keeps the arm's joints this far inside their limits at every
+# keyframe: IK clips at a limit, and a path that touches one can leave the reachable space between keyframes.
+MIN_JOINT_MARGIN = 0.05  # rad
+PLANNER_STREAMS = 4  # pre-grasps, from as many planner streams, whose paths the margin covers
+GRASP_APPROACH = np.array([np.cos(GRASP_PITCH), 0.0, -np.sin(GRASP_PITCH)])  # in the lever link's frame
+GRASP_CLOSING = np.array([np.sin(GRASP_PITCH), 0.0, np.cos(GRASP_PITCH)])
+GRASP_ROLLS = tuple(gripper_quat(GRASP_APPROACH, sign * GRASP_CLOSING) for sign in (1.0, -1.0))
 
 # The instance open_door2 generalises to: wider and lower, hinged on the other side, a lower return lever
 # on a round rose, other colours.
@@ -47,8 +62,9 @@ class DoorTask(Task):
 
     # the door's foot centre (x, y) between two corners: the leaf sweeps towards the robot
     placement: ClassVar[tuple[tuple[float, float], tuple[float, float]]] = ((0.42, -0.10), (0.50, 0.10))
-    max_yaw: ClassVar[float] = np.radians(20.0)  # RLBench's: +-pi/4 (see the module's docstring)
+    max_yaw: ClassVar[float] = np.radians(45.0)  # RLBench's base_rotation_bounds
     initial_angle: ClassVar[tuple[float, float]] = (0.0, 0.0)  # how far the leaf starts open, rad
+    swing_to: ClassVar[float]  # where the expert carries the leaf, rad
     door: Door
 
     def build(self, env, rng):
@@ -56,7 +72,8 @@ class DoorTask(Task):
             self.door = self.load_placed_door(env, rng)
             return self.door.body, self.door.leaf
 
-        place_feasibly(env, self, rng, "door", load, self.initial_angle)
+        place_feasibly(env, self, rng, "door", load, self.initial_angle,
+                       lambda: self._lever_plan(env)[0] > MIN_JOINT_MARGIN)
 
     def load_placed_door(self, env, rng) -> Door:
         """This variation's door at a seeded place and yaw, shut."""
@@ -64,36 +81,68 @@ class DoorTask(Task):
         position = (rng.uniform(x0, x1), rng.uniform(y0, y1), TABLE_HEIGHT)
         return load_door(env.world, self.param, position, rng.uniform(-self.max_yaw, self.max_yaw))
 
-    def _lever_grasp(self, env) -> tuple[np.ndarray, np.ndarray]:
-        """The grasp pose on the lever bar, from the lever link's true pose."""
-        return pose_on_link(env.world, self.door.body, self.door.lever, self.param.lever_grasp_point, GRASP_IN_LEVER)
+    def _lever_grasp(self, env, grasp_in_lever: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A grasp pose on the lever bar, from the lever link's true pose."""
+        return pose_on_link(env.world, self.door.body, self.door.lever, self.param.lever_grasp_point, grasp_in_lever)
 
     def _handle_objects(self, env) -> dict[str, np.ndarray]:
-        return {"door handle": self._lever_grasp(env)[0]}
+        return {"door handle": self._lever_grasp(env, GRASP_ROLLS[0])[0]}
 
-    def grasp_and_press_lever(self, env, steps: tuple[str, str, str]) -> list[Keyframe]:
-        """Take the lever bar and turn it down until the latch is clear of the frame."""
+    def _lever_path(self, env, grasp_in_lever: np.ndarray):
+        """The grasp on the lever bar, then the grasp's poses (positions, quaternions) while the lever turns
+        down until the latch is clear of the frame, and while the leaf then turns to `swing_to`."""
         world, door = env.world, self.door
-        reach, grasp, press = steps
-        position, quat = self._lever_grasp(env)
-        objects = self._handle_objects(env)
+        position, quat = self._lever_grasp(env, grasp_in_lever)
         lever_angle = world.joint_position(door.body, door.lever)
-        return grasp_part(position, quat, (reach, grasp), objects) + arc_keyframes(
-            revolute_axis(world, door.body, door.lever), position, quat, lever_angle, PRESS_TO, press, objects,
-            max_step=PRESS_STEP)
+        pressed = arc_poses(revolute_axis(world, door.body, door.lever), position, quat,
+                            arc_angles(lever_angle, PRESS_TO, PRESS_STEP) - lever_angle)
+        leaf_angle = door.angle(world)
+        swung = arc_poses(revolute_axis(world, door.body, door.leaf), pressed[0][-1], pressed[1][-1],
+                          arc_angles(leaf_angle, self.swing_to) - leaf_angle)
+        return (position, quat), pressed, swung
 
-    def swing_leaf(self, env, to_angle: float, step: str) -> list[Keyframe]:
-        """Carry the held (pressed) lever, and the leaf with it, around the hinge to `to_angle`."""
-        world, door = env.world, self.door
-        position, quat = self._lever_grasp(env)
-        return arc_keyframes(revolute_axis(world, door.body, door.leaf), position, quat, door.angle(world),
-                             to_angle, step, self._handle_objects(env))
+    def _lever_plan(self, env):
+        """Of the two finger rolls' lever paths, the one that keeps the arm's joints farthest from their
+        limits from the pre-grasp through the whole swing, with that margin (-inf: not followable). The
+        arm is redundant, and where the planner takes the pre-grasp depends on its random IK seeds, so the
+        margin is the least over the pre-grasps of several planner streams: a branch whose redundant joints
+        run into their limits along the swing's chords shows up on one of them."""
+        robot = env.robot
+
+        def margin(path) -> float:
+            (position, quat), pressed, swung = path
+            pre_grasp = backed_off(position, quat)
+            poses = [pre_grasp, position, *pressed[0], *swung[0]], [quat, quat, *pressed[1], *swung[1]]
+            least = np.inf
+            for stream in range(PLANNER_STREAMS):
+                planner = MotionPlanner(env.world, robot, env.config.motion, np.random.default_rng(stream))
+                plan, _ = planner.plan(Action(tuple(pre_grasp), tuple(quat), True))
+                if plan is None:
+                    return -np.inf
+                least = min(least, joint_margin_along(robot, *poses, first=plan[-1]))
+            return least
+
+        return max(((margin(path), path) for path in map(partial(self._lever_path, env), GRASP_ROLLS)),
+                   key=lambda scored: scored[0])
+
+    def work_lever(self, env, steps: tuple[str, str, str, str]):
+        """Take the lever bar, turn it down until the latch is clear of the frame, and carry it, and the
+        leaf with it, around the hinge to `swing_to`; returns the last grasp pose. Every pose is planned
+        from the scene as it stands, so the dry run of `place_feasibly` checks the very poses the expert
+        then moves through."""
+        reach, grasp, press, swing = steps
+        (position, quat), pressed, swung = self._lever_plan(env)[1]
+        yield from grasp_part(position, quat, (reach, grasp), self._handle_objects(env))
+        yield from carry_keyframes(*pressed, press, self._handle_objects(env))
+        yield from carry_keyframes(*swung, swing, self._handle_objects(env))
+        return swung[0][-1], swung[1][-1]
 
 
 @register
 class OpenDoor(DoorTask):
     name = "open_door"
     variations = {0: DoorParams(hinge_side="right")}
+    swing_to = PULL_TO
 
     def instructions(self):
         return ["open the door", "grip the handle and pull the door open", "unlatch the door and swing it open",
@@ -107,9 +156,7 @@ class OpenDoor(DoorTask):
         return self.door.angle(env.world) > OPEN_ANGLE
 
     def expert(self, env):
-        reach, grasp, press, pull = self.plan().steps
-        yield from self.grasp_and_press_lever(env, (reach, grasp, press))
-        yield from self.swing_leaf(env, PULL_TO, pull)
+        yield from self.work_lever(env, self.plan().steps)
 
 
 @register

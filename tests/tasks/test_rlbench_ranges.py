@@ -22,7 +22,7 @@ def placed_yaws(variation: str, body: str, config) -> np.ndarray:
 
 
 @pytest.mark.parametrize("variation, body, bound", [
-    ("close_fridge+0", "fridge", 45.0), ("toilet_seat_up+0", "toilet", 45.0),
+    ("close_fridge+0", "fridge", 45.0), ("close_door+0", "door", 45.0), ("toilet_seat_up+0", "toilet", 45.0),
     ("close_grill+0", "grill", 90.0), ("close_microwave+0", "microwave", 22.5), ("open_box+0", "box", 22.5),
 ])
 def test_yaw_spreads_over_rlbench_bounds(variation, body, bound, small_env_config):
