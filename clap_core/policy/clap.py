@@ -20,7 +20,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from ..geometry import fuse_observation, render_views, stack_frames
 from ..sim.action import Action
@@ -126,7 +125,6 @@ class Rvt2Policy(Policy):
 
     def act(self, observation: Observation, instruction: str, history: History):
         cloud = observation_cloud(observation)
-        with torch.no_grad():
-            prediction = self.model.predict(cloud.points, cloud.colors, instruction, gripper_pose(observation),
-                                            observation.gripper_open)
+        prediction = self.model.predict(cloud.points, cloud.colors, instruction, gripper_pose(observation),
+                                        observation.gripper_open)
         return prediction.action, instruction
