@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # CLAP end to end on 2 CPU cores (about two hours): collect a small training set of three tasks (8 training
 # variations), fine-tune the tiny planner, train the tiny actor and the RVT-2 baseline on the same data, then
-# score CLAP, CLAP with the expert's keypoints (--planner oracle) and RVT-2 on those 8 L1 variations and the
-# 8 L2 variations that give the same tasks new colours.
+# score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
+# planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those 8 L1 variations and the 8 L2
+# variations that give the same tasks new colours.
 #   bash examples/cpu_recipe.sh                 # everything under runs/cpu-recipe
 #   OUT=/tmp/r EPISODES=5 PLANNER_STEPS=200 ACTOR_STEPS=200 RVT2_STEPS=100 bash examples/cpu_recipe.sh   # quicker
 # Every step resumes: rerunning the script skips what is done (collect and evaluate resume; a finished
@@ -47,4 +48,5 @@ evaluate() {
 }
 evaluate clap --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
 evaluate planner-oracle --policy clap --planner oracle --actor "$OUT/actor"
+evaluate actor-oracle --policy clap --planner "$OUT/planner" --actor oracle
 evaluate rvt2 --policy rvt2 --checkpoint "$OUT/rvt2"
