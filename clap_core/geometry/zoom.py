@@ -46,10 +46,10 @@ class CropZoom:
 
     def apply_action(self, action: Action) -> Action:
         """The action's position in the zoomed frame; orientation and flags unchanged."""
-        return _moved(action, self.apply(np.asarray(action.position)))
+        return action.moved_to(self.apply(np.asarray(action.position)))
 
     def invert_action(self, action: Action) -> Action:
-        return _moved(action, self.invert(np.asarray(action.position)))
+        return action.moved_to(self.invert(np.asarray(action.position)))
 
     def render(self, points: torch.Tensor, colors: torch.Tensor, geometry: ViewGeometry = ViewGeometry(),
                splat: int = 7) -> Views:
@@ -59,6 +59,3 @@ class CropZoom:
         about 1.1 mm per zoomed pixel a 3x3 splat leaves stripes of holes (7x7 covers 99.6% of the table)."""
         return render_views(self.apply(points), colors, geometry, splat)
 
-
-def _moved(action: Action, position: np.ndarray) -> Action:
-    return Action(tuple(position), action.quaternion, action.gripper_open, action.ignore_collisions)

@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from ..geometry import fuse_observation, render_views, stack_frames
-from ..sim.action import Action
 from ..tasks.env import Observation, TaskEnv
 from .base import History, Policy
 from .registry import ORACLE
@@ -35,10 +34,6 @@ def observation_cloud(observation: Observation):
 
 def gripper_pose(observation: Observation) -> np.ndarray:
     return np.concatenate([observation.gripper_position, observation.gripper_quaternion]).astype(np.float32)
-
-
-def _moved(action: Action, position) -> Action:
-    return Action(tuple(float(v) for v in position), action.quaternion, action.gripper_open, action.ignore_collisions)
 
 
 class ClapPolicy(Policy):
@@ -78,7 +73,7 @@ class ClapPolicy(Policy):
                 return None
             step, keypoint = planned.step, np.asarray(planned.keypoint, dtype=np.float32)
         if self.actor is None:
-            action = _moved(expert.action, keypoint)
+            action = expert.action.moved_to(keypoint)
         else:
             action = self.actor.predict(cloud.points, cloud.colors, keypoint, step, gripper_pose(observation),
                                         observation.gripper_open).action

@@ -29,6 +29,10 @@ class Action:
         object.__setattr__(self, "gripper_open", bool(self.gripper_open))
         object.__setattr__(self, "ignore_collisions", bool(self.ignore_collisions))
 
+    def moved_to(self, position) -> "Action":
+        """The same orientation and flags at another position."""
+        return Action(tuple(position), self.quaternion, self.gripper_open, self.ignore_collisions)
+
     def to_array(self) -> np.ndarray:
         """9 numbers: xyz, quaternion xyzw, gripper open, ignore collisions."""
         return np.array(
