@@ -20,6 +20,7 @@ from pathlib import Path
 
 from ..errors import ClapError, UsageError
 from ..files import append_jsonl, read_jsonl
+from ..validation import check_output_dir
 
 CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
 _TMP, _OLD = ".model.tmp", ".model.old"
@@ -68,12 +69,7 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
     """Check that RUN can take this run before anything is written; True when a checkpoint is resumed.
     Refused: resuming a run with another config, starting over a folder that holds a trained run, or a
     folder that cannot be written."""
-    run_dir = Path(run_dir)
-    if run_dir.exists() and not run_dir.is_dir():
-        raise UsageError(f"cannot create or write the run folder {run_dir}: it is a file")
-    parent = next((p for p in (run_dir, *run_dir.parents) if p.exists()), None)
-    if parent is None or not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
-        raise UsageError(f"cannot create or write the run folder {run_dir}")
+    run_dir = check_output_dir(run_dir, "run folder")
     if run_dir.is_dir():
         recover(run_dir)
     has_checkpoint = (run_dir / MODEL).is_dir()
@@ -86,17 +82,6 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
     if has_checkpoint and not resume:
         raise UsageError(f"{run_dir} already holds a trained run; pass --resume to continue it or choose another --out")
     return has_checkpoint and resume
-
-
-def create(run_dir: Path) -> None:
-    """Make the run folder (after everything that can fail on the user's input has been checked)."""
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        probe = run_dir / ".write-probe"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as e:
-        raise UsageError(f"cannot create or write the run folder {run_dir}: {e.strerror}") from None
 
 
 def save_checkpoint(run_dir: Path, write) -> None:

@@ -132,7 +132,7 @@ def test_a_run_folder_with_another_config_is_refused_before_anything_is_written(
 def test_an_unwritable_run_folder_is_a_usage_error(tmp_path, monkeypatch, out):
     monkeypatch.chdir(tmp_path)
     Path("file").write_text("not a folder")
-    with pytest.raises(UsageError, match="cannot create or write"):
+    with pytest.raises(UsageError, match=r"run folder .* cannot be (created|written)"):
         train(LineJob(), Path(out), OPTIM)
 
 
