@@ -4,6 +4,15 @@ A keyframe action is reached in three stages, as in RLBench: plan (IK on the gra
 seeds, then a collision-checked joint path, straight line first and RRT-Connect when blocked, or a
 straight Cartesian line when the action ignores collisions), execute by position control through the
 physics, then actuate the gripper. Failure is a returned status with a reason, never an exception.
+
+Planned moves also leave and approach obstacles in straight lines, as a pick-and-place pipeline's
+retreat and approach stages do: an open hand whose goal is beside an obstacle (a grasp) arrives along its
+fingers for the last arrival_distance, and a hand beside an obstacle (inside a cupboard, next to what it
+just let go of, holding an object that stands on the table) first backs off until it is clear (a held
+object straight up) when it has no straight joint line to its goal or arrives straight. A joint-space path
+out of or into a narrow space is what RRT-Connect finds worst, and one that only just clears an object
+drags or knocks it once executed; a held object also keeps held_margin from everything on the way.
+Where neither applies, plans are what they were without these stages.
 """
 
 from __future__ import annotations
@@ -14,17 +23,20 @@ import numpy as np
 import pybullet as pb
 
 from .action import Action
-from .robot import HAND_LINK, HOME, SELF_COLLISION_PAIRS, Panda
+from .robot import FINGER_JOINTS, HAND_LINK, HOME, SELF_COLLISION_PAIRS, Panda
+from .transforms import matrix_from_quat
 from .world import World
 
 
 @dataclass(frozen=True)
 class MotionConfig:
-    joint_step: float = 0.05  # rad, resolution of collision checking along a joint path
+    joint_step: float = 0.025  # rad, resolution of collision checking along a joint path
     cartesian_step: float = 0.01  # m, spacing of IK waypoints on a straight Cartesian move
     cartesian_rotation_step: float = 0.1  # rad, the same for the turn of a Cartesian move (a twist in place)
     cartesian_refinements: int = 3  # times a waypoint out of IK's reach is approached in halves
     penetration_tolerance: float = 0.002  # m, contact deeper than this is a collision
+    held_margin: float = 0.01  # m: a held object keeps this far from obstacles on a planned path (checked rigidly
+    # attached to the hand, it swings wider than planned when the arm lags behind the path)
     rrt_iterations: int = 1500
     rrt_step: float = 0.3  # rad
     max_speed: float = 1.2  # rad/s, executed joint speed
@@ -33,6 +45,9 @@ class MotionConfig:
     max_settle_steps: int = 240
     ik_seeds: int = 6
     goal_limit_margin: float = 0.3  # rad: a planned move's goal keeps this far inside the joint ranges when it can
+    clearance: float = 0.04  # m: a hand (or held object) nearer than this to an obstacle departs and arrives straight
+    max_departure: float = 0.25  # m: the longest straight back-off tried
+    arrival_distance: float = 0.10  # m: the straight last stretch into a goal beside an obstacle
 
 
 @dataclass(frozen=True)
@@ -69,20 +84,22 @@ class MotionPlanner:
         pos, quat = pb.multiplyTransforms(*hand, *att.hand_to_object)
         pb.resetBasePositionAndOrientation(att.body, pos, quat, physicsClientId=self.world.client)
 
-    def in_collision(self, q, obstacles: list[int]) -> bool:
+    def in_collision(self, q, obstacles: list[int], held_margin: float | None = None) -> bool:
+        """Whether the arm at q, or the object it holds (within held_margin, the config's by default),
+        touches an obstacle or the arm itself."""
         self.robot._teleport(q)
         self._place_attached()
         c, tol = self.world.client, -self.config.penetration_tolerance
-        movers = [(self.robot.id, range(1, 12))]
+        movers = [(self.robot.id, range(1, 12), tol)]
         att = self.robot.attachment
         if att is not None and att.link < 0:
-            movers.append((att.body, [-1]))
-        for body, links in movers:
+            movers.append((att.body, [-1], self.config.held_margin if held_margin is None else held_margin))
+        for body, links, limit in movers:
             for obstacle in obstacles:
                 standing = obstacle == self.world.bodies["table"] and body == self.robot.id
                 for link in range(2, 12) if standing else links:  # the base links stand on the table
-                    pts = pb.getClosestPoints(body, obstacle, 0.0, linkIndexA=link, physicsClientId=c)
-                    if any(p[8] < tol for p in pts):
+                    pts = pb.getClosestPoints(body, obstacle, max(limit, 0.0), linkIndexA=link, physicsClientId=c)
+                    if any(p[8] < limit for p in pts):
                         return True
         for a, b in SELF_COLLISION_PAIRS:
             pts = pb.getClosestPoints(self.robot.id, self.robot.id, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=c)
@@ -119,16 +136,102 @@ class MotionPlanner:
             obstacles = self._obstacles()
             if self.in_collision(goal, obstacles):
                 return None, "goal_in_collision: the target pose collides with the scene"
-            if self._segment_free(start, goal, obstacles):
+            arrival = self._arrival(goal, obstacles)
+            if arrival is None and self._segment_free(start, goal, obstacles):
                 return [start, goal], ""
-            path = self._rrt_connect(start, goal, obstacles)
+            departure = self._departure(start, obstacles)
+            for head, tail in ((departure, arrival), (departure, None), (None, arrival)):
+                if head is None and tail is None:
+                    continue
+                head, tail = head or [start], tail or [goal]
+                middle = self._joint_path(head[-1], tail[0], obstacles)
+                if middle is not None:
+                    return head + middle[1:-1] + tail, ""
+            path = self._joint_path(start, goal, obstacles)
             if path is None:
                 return None, "no_path: RRT-Connect found no collision-free path"
-            return self._shortcut(path, obstacles), ""
+            return path, ""
         finally:
             self.robot._teleport(start)
             if saved_attached is not None:
                 pb.resetBasePositionAndOrientation(att.body, *saved_attached, physicsClientId=self.world.client)
+
+    def _joint_path(self, start, goal, obstacles) -> list[np.ndarray] | None:
+        if self._segment_free(start, goal, obstacles):
+            return [start, goal]
+        path = self._rrt_connect(start, goal, obstacles)
+        return None if path is None else self._shortcut(path, obstacles)
+
+    def _near_obstacle(self, obstacles, reach: float) -> bool:
+        """Whether the hand, a finger or a held object, at the configuration last teleported to, is within
+        `reach` of an obstacle."""
+        c = self.world.client
+        parts = [(self.robot.id, link) for link in (HAND_LINK, *FINGER_JOINTS)]
+        att = self.robot.attachment
+        if att is not None and att.link < 0:
+            self._place_attached()
+            parts.append((att.body, -1))
+        return any(pb.getClosestPoints(body, obstacle, reach, linkIndexA=link, physicsClientId=c)
+                   for body, link in parts for obstacle in obstacles)
+
+    def _straight(self, q, direction, max_distance: float, obstacles,
+                  until_clear: float | None = None) -> list[np.ndarray] | None:
+        """Joint configurations moving the grasp link from its pose at q along `direction` at a fixed
+        orientation, cartesian_step apart, collision-checked (a held object without the margin: it is
+        leaving or reaching its support): until the hand is `until_clear` away from every obstacle, or for
+        max_distance when that is None. None when blocked, out of reach or never clear."""
+        self.robot._teleport(q)
+        pos, quat = self.robot.grasp_pose()
+        path, step, touching = [np.asarray(q)], self.config.cartesian_step, -self.config.penetration_tolerance
+        for distance in np.arange(step, max_distance + step / 2, step):
+            nxt = self.robot.inverse(pos + distance * np.asarray(direction), quat, [path[-1]])
+            if nxt is None or np.abs(nxt - path[-1]).max() > 0.5 or self.in_collision(nxt, obstacles, touching):
+                return None
+            path.append(nxt)
+            if until_clear is not None and not self._near_obstacle(obstacles, until_clear):
+                return path
+        return None if until_clear is not None else path
+
+    def _pointing(self, q) -> np.ndarray:
+        """The direction the fingers point in at q."""
+        self.robot._teleport(q)
+        return matrix_from_quat(self.robot.grasp_pose()[1])[:, 2]
+
+    def _departure(self, start, obstacles) -> list[np.ndarray] | None:
+        """A straight back-off from beside an obstacle until the hand and what it holds are clearance
+        away: a held object is lifted straight up, an open empty hand backs out along its fingers, else
+        horizontally away from where they point (a hand pointing down into a compartment came in level).
+        None when the hand is already clear, closed on nothing or on an articulated part, or no direction
+        clears it within max_departure."""
+        att, cfg = self.robot.attachment, self.config
+        if (att is not None and att.link >= 0) or (att is None and not self.robot.gripper_open):
+            return None
+        self.robot._teleport(start)
+        if not self._near_obstacle(obstacles, cfg.clearance):
+            return None
+        if att is not None:
+            directions = [np.array([0.0, 0.0, 1.0])]
+        else:
+            pointing = self._pointing(start)
+            level = np.array([pointing[0], pointing[1], 0.0])
+            directions = [-pointing] + ([-level / np.linalg.norm(level)] if np.linalg.norm(level) > 0.1 else [])
+        for direction in directions:
+            path = self._straight(start, direction, cfg.max_departure, obstacles, until_clear=cfg.clearance)
+            if path is not None:
+                return path
+        return None
+
+    def _arrival(self, goal, obstacles) -> list[np.ndarray] | None:
+        """The last stretch into a goal that leaves the open, empty hand beside an obstacle (a grasp): a
+        straight line along the fingers from arrival_distance back, collision-checked, ending at the goal.
+        None when not needed or not possible."""
+        if self.robot.attachment is not None or not self.robot.gripper_open:
+            return None
+        self.robot._teleport(goal)
+        if not self._near_obstacle(obstacles, self.config.clearance):
+            return None
+        path = self._straight(goal, -self._pointing(goal), self.config.arrival_distance, obstacles)
+        return None if path is None else path[::-1]
 
     def _plan_cartesian(self, start, action: Action):
         pos0, quat0 = self.robot.grasp_pose()
