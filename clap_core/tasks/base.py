@@ -48,6 +48,10 @@ class Task(ABC):
 
     name: ClassVar[str]
     variations: ClassVar[dict[int, Any]]
+    # Whether a scene is kept only once the expert, run on it, succeeds (the next placement is drawn
+    # otherwise), as RLBench redraws a placement whose demonstration fails: for tasks whose expert meets
+    # scene-dependent dead ends no placement rule rules out. It doubles the cost of a reset.
+    scenes_checked_by_expert: ClassVar[bool] = False
 
     def __init__(self, variation: int):
         if variation not in self.variations:

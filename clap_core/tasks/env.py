@@ -17,6 +17,10 @@ from .base import Task
 from .registry import make_task
 
 
+# placements drawn for a task whose scenes are checked by running its expert (Task.scenes_checked_by_expert)
+SCENE_TRIES = 20
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     cameras: CameraConfig = field(default_factory=CameraConfig)
@@ -51,6 +55,20 @@ class TaskEnv:
     def reset(self, seed: int) -> None:
         rng = np.random.default_rng(seed)
         self.seed = seed
+        if not self.task.scenes_checked_by_expert:
+            self._build(rng)
+            return
+        for _ in range(SCENE_TRIES):
+            drawn = rng.bit_generator.state
+            self._build(rng)
+            if self._expert_solves():
+                # the episode starts from the same scene rebuilt untouched: the same draws, the same physics
+                rng.bit_generator.state = drawn
+                self._build(rng)
+                return
+        raise SceneError(f"{self.task.id} scene {seed}: the expert solved none of {SCENE_TRIES} placements")
+
+    def _build(self, rng: np.random.Generator) -> None:
         self.world.step_callbacks.clear()
         self.world.reset()
         self.robot = Panda(self.world)
@@ -58,13 +76,21 @@ class TaskEnv:
         try:
             self.task.build(self, rng)
         except SceneError as e:
-            raise SceneError(f"{self.task.id} scene {seed}: {e}") from None
+            raise SceneError(f"{self.task.id} scene {self.seed}: {e}") from None
         self.world.settle()
         instructions = self.task.instructions()
         self.instruction = instructions[int(rng.integers(len(instructions)))]
         # the planner gets its own stream so that scene sampling and planning stay independent
         self.planner = MotionPlanner(self.world, self.robot, self.config.motion,
                                      np.random.default_rng(rng.integers(2**63)))
+
+    def _expert_solves(self) -> bool:
+        """Run the task's expert on the scene as built (no rendering): whether every keyframe had a plan and
+        the task succeeded."""
+        for keyframe in self.task.expert(self):
+            if not self.step(keyframe.action).ok:
+                return False
+        return self.success()
 
     def observe(self, render: bool = True) -> Observation:
         pos, quat = self.robot.grasp_pose()

@@ -4,7 +4,8 @@ As GemBench's: all nine groceries stand on the table in every scene, training in
 (mustard bottle, sugar box) are seen in training as distractors and the L2 novelty is which one is asked for.
 Success as RLBench's: the item inside the cupboard and let go.
 
-Also home of `pick_and_shelve`, the expert skill every task that puts an object into a shelf unit uses.
+Also home of the expert skills of every task that puts an object into a shelf unit: `pick_and_shelve` (six
+keyframes) and `grasp_and_shelve` (three, for put_all_groceries_in_cupboard's seven items in 25 actions).
 """
 
 from __future__ import annotations
@@ -31,6 +32,31 @@ ALL_ITEMS_REGION = ((-0.02, -0.38), (0.37, 0.38))
 INSERT_TILT = np.radians(45)
 
 
+def insertion_quat(unit: ShelfUnit) -> np.ndarray:
+    """The hand's orientation for carrying an object into a compartment of `unit`: pointing INSERT_TILT
+    down into it, the fingers closing across its opening in the sense that keeps the wrist mid-range."""
+    approach = np.cos(INSERT_TILT) * unit.inward - np.sin(INSERT_TILT) * np.array([0.0, 0.0, 1.0])
+    return gripper_quat(approach, wrist_central(unit.lateral))
+
+
+def top_down_grasp_quat(unit: ShelfUnit, grasp_closing) -> np.ndarray:
+    """A top-down grasp with the fingers closing along `grasp_closing` (horizontal), in the sense nearer
+    the closing used to insert into `unit`: the wrist then rolls a quarter turn at most on the way."""
+    closing = wrist_central(unit.lateral)
+    grasp_closing = np.asarray(grasp_closing) * (1.0 if np.dot(grasp_closing, closing) >= 0 else -1.0)
+    return gripper_quat((0.0, 0.0, -1.0), grasp_closing)
+
+
+def held_insertion(env, body: str, half_extents, unit: ShelfUnit, quat, compartment: int, depth: float,
+                   across: float) -> tuple[np.ndarray, np.ndarray]:
+    """`unit.insertion` for the object the hand holds now, its corners relative to the grasp link read
+    from the simulator, at the orientation `quat` the hand will carry it in."""
+    hand_pos, hand_quat = env.robot.grasp_pose()
+    rel_pos, rel_quat = pb.multiplyTransforms(*pb.invertTransform(hand_pos, hand_quat), *env.world.pose(body))
+    corners = box_corners(half_extents, rel_pos, rel_quat)
+    return unit.insertion(compartment, corners @ matrix_from_quat(quat).T, depth, across)
+
+
 def pick_and_shelve(env, body: str, grasp_position, grasp_closing, half_extents, unit: ShelfUnit, compartment: int,
                     depth: float, steps: tuple[str, ...], objects, across: float = 0.0,
                     subtask: int = 0) -> Iterator[Keyframe]:
@@ -39,33 +65,45 @@ def pick_and_shelve(env, body: str, grasp_position, grasp_closing, half_extents,
     opening (collision-checked), carry the object straight in until its centre is `depth` behind the opening
     and `across` from its middle, release it, and back straight out."""
     reach, grasp, lift, carry, put, withdraw = steps
-    approach = np.cos(INSERT_TILT) * unit.inward - np.sin(INSERT_TILT) * np.array([0.0, 0.0, 1.0])
-    closing = wrist_central(unit.lateral)
-    quat = gripper_quat(approach, closing)
-    # grasp in the sense nearer the closing used to insert: the wrist then rolls a quarter turn at most
-    grasp_closing = np.asarray(grasp_closing) * (1.0 if np.dot(grasp_closing, closing) >= 0 else -1.0)
-    yield from pick(grasp_position, gripper_quat((0.0, 0.0, -1.0), grasp_closing), (reach, grasp, lift), objects,
+    quat = insertion_quat(unit)
+    yield from pick(grasp_position, top_down_grasp_quat(unit, grasp_closing), (reach, grasp, lift), objects,
                     subtask=subtask)
-    # the held object's corners relative to the grasp link, read from the simulator after the lift
-    hand_pos, hand_quat = env.robot.grasp_pose()
-    rel_pos, rel_quat = pb.multiplyTransforms(*pb.invertTransform(hand_pos, hand_quat), *env.world.pose(body))
-    corners = box_corners(half_extents, rel_pos, rel_quat)
-    outside, inside = unit.insertion(compartment, corners @ matrix_from_quat(quat).T, depth, across)
+    outside, inside = held_insertion(env, body, half_extents, unit, quat, compartment, depth, across)
     yield keyframe(outside, quat, False, carry, objects, subtask=subtask)
     yield keyframe(inside, quat, True, put, objects, ignore_collisions=True, subtask=subtask)
     yield keyframe(outside, quat, True, withdraw, objects, ignore_collisions=True, subtask=subtask)
 
 
-def shelve_grocery(env, item: Grocery, cupboard: ShelfUnit, steps: tuple[str, ...], objects, across: float = 0.0,
-                   subtask: int = 0) -> Iterator[Keyframe]:
-    """`pick_and_shelve` for a grocery item standing on the table: grasped near its top, a box across its
-    thin side, a round item across the cupboard (the hand then only pitches to turn), and let go midway in."""
+def grasp_and_shelve(env, body: str, grasp_position, grasp_closing, half_extents, unit: ShelfUnit,
+                     compartment: int, depth: float, steps: tuple[str, str, str], objects, across: float = 0.0,
+                     subtask: int = 0) -> Iterator[Keyframe]:
+    """`pick_and_shelve` in three keyframes, for tasks that shelve many objects within the protocol's 25
+    actions: a planned move straight to the grasp, closing (the motion planner arrives along the fingers
+    beside an object), a planned carry in front of the opening (the planner lifts a held object straight
+    up first), and the straight push in with the release. No withdraw: the next planned move backs the
+    open hand out of the compartment before it plans."""
+    grasp, carry, put = steps
+    quat = insertion_quat(unit)
+    yield keyframe(grasp_position, top_down_grasp_quat(unit, grasp_closing), False, grasp, objects, subtask=subtask)
+    outside, inside = held_insertion(env, body, half_extents, unit, quat, compartment, depth, across)
+    yield keyframe(outside, quat, False, carry, objects, subtask=subtask)
+    yield keyframe(inside, quat, True, put, objects, ignore_collisions=True, subtask=subtask)
+
+
+def grocery_grasp(env, item: Grocery, cupboard: ShelfUnit) -> tuple[np.ndarray, np.ndarray]:
+    """Where and across what to grasp a grocery item standing on the table: near its top, a box across its
+    thin side, a round item across the cupboard (the hand then only pitches to turn)."""
     pos, quat = env.world.pose(item.name)
     closing = matrix_from_quat(quat)[:, 0] if item.kind == "box" else cupboard.lateral
     top = pos[2] + item.half_extents[2]
-    grasp = np.array([pos[0], pos[1], top - min(0.025, item.half_extents[2])])
+    return np.array([pos[0], pos[1], top - min(0.025, item.half_extents[2])]), closing
+
+
+def shelve_grocery(env, item: Grocery, cupboard: ShelfUnit, steps: tuple[str, ...], objects) -> Iterator[Keyframe]:
+    """`pick_and_shelve` for a grocery item standing on the table (`grocery_grasp`), let go midway in."""
+    grasp, closing = grocery_grasp(env, item, cupboard)
     yield from pick_and_shelve(env, item.name, grasp, closing, item.half_extents, cupboard, 0,
-                               cupboard.spec.inner_depth / 2, steps, objects, across, subtask)
+                               cupboard.spec.inner_depth / 2, steps, objects)
 
 
 def grocery_steps(item: str) -> tuple[str, ...]:

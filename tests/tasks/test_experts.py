@@ -55,12 +55,11 @@ def test_instructions_are_paraphrased(variation):
     assert len(instructions) >= 3 and len(set(instructions)) == len(instructions)
 
 
-@pytest.mark.parametrize("variation, seed", [("put_groceries_in_cupboard+0", 7012), ("put_groceries_in_cupboard+0", 2000),
-                                             ("put_all_groceries_in_cupboard+0", 1008)])
+@pytest.mark.parametrize("variation, seed", [("put_groceries_in_cupboard+0", 7012), ("put_groceries_in_cupboard+0", 2000)])
 def test_straight_insertions_that_ran_into_the_wrist_limits(variation, seed, small_env_config):
     """Scenes where carrying a grocery into the cupboard failed: IK lost the fast-turning redundant wrist
     joints at the default waypoint spacing (7012; the planner now halves such steps), or the carry ended at
-    the wrist's limit, leaving no room for the push in (the others; planned goals now keep a margin)."""
+    the wrist's limit, leaving no room for the push in (2000; planned goals now keep a margin)."""
     env = TaskEnv(variation, small_env_config)
     env.reset(seed)
     run_expert(env)

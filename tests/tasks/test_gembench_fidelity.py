@@ -29,6 +29,11 @@ L4_SCENES = {
                               ["top drawer", "block", "cylinder", "moon"]),
     "put_items_in_drawer+4": (["cabinet", "blue block", "red moon", "yellow cylinder"],
                               ["middle drawer", "block", "moon", "cylinder"]),
+    # GemBench's seven, one sub-task each; the expert's order is ours (tallest first)
+    "put_all_groceries_in_cupboard+0": (["cupboard", "crackers box", "chocolate jello box", "strawberry jello box",
+                                         "soup can", "spam can", "mustard bottle", "sugar box"],
+                                        ["sugar box", "mustard bottle", "crackers box", "soup can",
+                                         "chocolate jello box", "strawberry jello box", "spam can"]),
 }
 
 

@@ -8,6 +8,7 @@ from clap_core.evaluation.episode import run_episode
 from clap_core.policy.expert import ExpertPolicy
 from clap_core.sim.cameras import CameraConfig
 from clap_core.tasks.env import EnvConfig, TaskEnv
+from clap_core.tasks.push_button import PushButton
 from clap_core.tasks.scene import sample_positions
 
 SQUARE = ((0.0, 0.0), (0.3, 0.3))
@@ -38,14 +39,56 @@ def test_what_cannot_fit_is_a_clear_error():
         sample_positions(np.random.default_rng(0), [0.1] * 9, SQUARE, max_tries=20, restarts=3)
 
 
-def test_the_crowded_grocery_scene_that_failed_to_build_builds():
-    """Scene 1006 of put_all_groceries_in_cupboard+0 (test seed 1) ran out of room before restarts."""
+def test_the_crowded_grocery_scene_builds_with_all_seven_items_on_the_table():
+    """Scene 1006 of put_all_groceries_in_cupboard+0 (test seed 1) once ran out of room before restarts."""
     env = TaskEnv("put_all_groceries_in_cupboard+0", EnvConfig(cameras=CameraConfig(32)))
     try:
         env.reset(1006)
-        items = env.task.param
-        xy = np.array([env.world.pose(name)[0][:2] for name in items])
-        assert len(xy) == 4 and np.all(np.abs(xy[:, 1]) <= 0.30) and not env.task.success(env)
+        xy = np.array([env.world.pose(name)[0][:2] for name, _ in env.task.param])
+        assert len(xy) == 7 and np.all(np.abs(xy[:, 1]) <= 0.36) and not env.task.success(env)
+    finally:
+        env.close()
+
+
+class _LuckyDraw(PushButton):
+    """push_button whose expert does nothing and which counts as solved only when its scene drew a number
+    above one half: a task whose expert fails on some placements."""
+
+    scenes_checked_by_expert = True
+
+    def build(self, env, rng):
+        self.draw = rng.uniform()
+        super().build(env, rng)
+
+    def success(self, env):
+        return self.draw > 0.5
+
+    def expert(self, env):
+        return iter(())
+
+
+def test_a_scene_checked_by_the_expert_is_drawn_again_until_the_expert_solves_it():
+    env = TaskEnv(_LuckyDraw(0), EnvConfig(cameras=CameraConfig(32)))
+    try:
+        seeds = [seed for seed in range(20) if np.random.default_rng(seed).uniform() <= 0.5]
+        assert seeds, "no seed whose first placement fails"
+        for seed in seeds[:3]:
+            env.reset(seed)
+            assert env.success()
+            kept = {name: env.world.pose(name)[0] for name in env.world.scene_objects()}
+            env.reset(seed)  # the same seed, the same kept scene
+            for name, position in kept.items():
+                np.testing.assert_array_equal(env.world.pose(name)[0], position)
+    finally:
+        env.close()
+
+
+def test_a_scene_the_expert_never_solves_is_a_clear_error(monkeypatch):
+    monkeypatch.setattr(_LuckyDraw, "success", lambda self, env: False)
+    env = TaskEnv(_LuckyDraw(0), EnvConfig(cameras=CameraConfig(32)))
+    try:
+        with pytest.raises(SceneError, match=r"push_button\+0 scene 3: the expert solved none of 20 placements"):
+            env.reset(3)
     finally:
         env.close()
 
@@ -53,8 +96,6 @@ def test_the_crowded_grocery_scene_that_failed_to_build_builds():
 @pytest.fixture
 def unbuildable(monkeypatch):
     """push_button with a layout the sampler cannot place: nine 10 cm discs in a 30 cm square."""
-    from clap_core.tasks.push_button import PushButton
-
     def crowded(self, env, rng):
         sample_positions(rng, [0.1] * 9, SQUARE, max_tries=20, restarts=3)
 

@@ -77,8 +77,9 @@ class ShelfSpec:
 # pointing down into it, wide enough for the hand's 21 cm across its fingers.
 CUPBOARD = ShelfSpec(inner_width=0.40, inner_depth=0.24, compartment_heights=(0.25,), wall=0.015, plinth=0.03,
                      rgba=(0.86, 0.82, 0.72, 1.0))
-# A cupboard that holds several groceries side by side: room across for the hand at every item's place.
-LARGE_CUPBOARD = replace(CUPBOARD, inner_width=0.56)
+# A cupboard for all seven groceries: two shelves, each with room across for the hand at four places, the
+# upper one lower (it takes the short items).
+GROCERY_SHELVES = replace(CUPBOARD, inner_width=0.56, compartment_heights=(0.28, 0.20))
 # A safe: thick steel walls, three shelves (bottom, middle, top).
 SAFE = ShelfSpec(inner_width=0.32, inner_depth=0.22, compartment_heights=(0.15, 0.15, 0.15), wall=0.02,
                  rgba=(0.3, 0.32, 0.35, 1.0))
