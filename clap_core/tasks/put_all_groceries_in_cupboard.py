@@ -50,10 +50,12 @@ class PutAllGroceriesInCupboard(Task):
     scenes_checked_by_expert = True
 
     def instructions(self):
-        # GemBench's (RLBench's five), then one of this project's
+        # GemBench's six (taskvars_instructions_new.json), then one of this project's
         return ["put all of the groceries in the cupboard",
                 "pick up all of the groceries and place them in the cupboard", "move the groceries to the shelves",
                 "put the groceries on the table into the cupboard", "put away the groceries in the cupboard",
+                "put the crackers box, the chocolate jello box, strawberry jello box, soup can, spam can, mustard "
+                "bottle and sugar box in the cupboard",
                 "clear the groceries off the table into the cupboard"]
 
     def plan(self):
