@@ -140,9 +140,11 @@ class MotionPlanner:
             if arrival is None and self._segment_free(start, goal, obstacles):
                 return [start, goal], ""
             departure = self._departure(start, obstacles)
-            for head, tail in ((departure, arrival), (departure, None), (None, arrival)):
-                if head is None and tail is None:
-                    continue
+            # with both stages, each alone is the fallback; the plain plan is the last one
+            staged = [(departure, arrival)] if departure is not None or arrival is not None else []
+            if departure is not None and arrival is not None:
+                staged += [(departure, None), (None, arrival)]
+            for head, tail in staged:
                 head, tail = head or [start], tail or [goal]
                 middle = self._joint_path(head[-1], tail[0], obstacles)
                 if middle is not None:

@@ -28,7 +28,9 @@ def overfit_run(data_dir, tmp_path_factory):
     job = build_job(data_dir, _config())
     assert job.train_dataset().counts() == {"steps": 7, "trajectory_plans": 7}
     run = tmp_path_factory.mktemp("overfit")
-    optim = OptimConfig(lr=3e-3, batch_size=7, steps=150, epochs=None, log_every=10, seed=0)
+    # 400 steps: at 150 the run told the two push_button episodes (one instruction, two scenes) apart for some
+    # initialisations only (a change to the tokenizer's corpus was enough to lose it); 400 did for the four seeds tried
+    optim = OptimConfig(lr=3e-3, batch_size=7, steps=400, epochs=None, log_every=10, seed=0)
     train(job, run, optim)
     return job, run
 
@@ -51,7 +53,7 @@ def test_overfit_planner_replays_its_training_episodes_step_by_step(overfit_run,
             assert out.error is None, out.raw
             assert out.planned == (k == 0) and out.plan == episode.plan[0]
             assert out.step == episode.keyframes[k].step
-            assert (out.keypoint_pixels - sample["keypoint_pixels"]).abs().max() <= 3
+            assert (out.keypoint_pixels - sample["keypoint_pixels"]).abs().max() <= 3, (out.raw, sample["keypoint_pixels"])
             # each coordinate is the mean of two views' estimates, each within 3 px
             assert torch.linalg.norm(out.keypoint - sample["keypoint"]) <= 3 * 3 ** 0.5 * pixel
         assert session.plan_done and session.step(views).planned  # the plan's last step done: round 1 again
