@@ -24,8 +24,7 @@ from .registry import register
 from .scene import sample_positions
 from .skills import keyframe, pick, wrist_central
 
-ITEM_REGION = ((0.05, -0.30), (0.36, 0.30))  # in front of the cupboard
-# nine items need more of the table: nearer the robot's base and further to the sides
+# nine items need most of the table in front of the cupboard: near the robot's base and far to the sides
 ALL_ITEMS_REGION = ((-0.02, -0.38), (0.37, 0.38))
 # The hand carries an object into a compartment pointing down by this much: a horizontal hand sits at the
 # Panda's wrist limits, and a tilted one leans a tall object's top inwards, so that it falls inside.
