@@ -86,6 +86,8 @@ ACTOR_OPTION = typer.Option(None, help="clap: the actor's run folder (`clap trai
                                      "(the expert's action at the planner's keypoint: scores the planner alone)")
 CHECKPOINT_OPTION = typer.Option(None, help="rvt2: the baseline's run folder (`clap train-actor --baseline rvt2`)")
 DEVICE_OPTION = typer.Option("cpu", help="where the policy's models run: cpu | cuda")
+DECODING_HELP = ("clap: the planner's decoding: grammar (constrained to the answer's grammar, every answer parses) "
+                 "| free (plain generation, strict parsing: measures the raw parse rate)")
 LEVEL_HELP = f"GemBench level: {LEVEL_FORMS} (default train); exclusive with --tasks"
 TASKS_HELP = "variations or task names, comma separated; exclusive with --level"
 
@@ -169,6 +171,7 @@ def rollout(
     actor: Optional[str] = ACTOR_OPTION,
     checkpoint: Optional[str] = CHECKPOINT_OPTION,
     device: str = DEVICE_OPTION,
+    decoding: str = typer.Option("grammar", help=DECODING_HELP),
     seed: int = typer.Option(0, help="scene seed (>= 0)"),
     max_steps: int = typer.Option(25, min=1, help="at most this many keyframe actions"),
     render: Optional[Path] = typer.Option(None, help="write a video of the episode here (.mp4, .mkv, .mov, .avi)"),
@@ -181,6 +184,7 @@ def rollout(
     """Run one episode, print success and the steps taken, optionally write a video (with a trained CLAP
     policy: beside the camera, the planner's three views with its keypoint and step instruction)."""
     from clap_core.evaluation.episode import run_episode
+    from clap_core.planner.decoding import check_decoding
     from clap_core.evaluation.video import VideoRecorder
     from clap_core.policy.registry import POLICIES, make_policy
     from clap_core.sim.cameras import STATIC_CAMERAS
@@ -197,7 +201,8 @@ def rollout(
     if policy not in POLICIES:
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
     variation = resolve(task)
-    chosen = make_policy(policy, device=device, planner=planner, actor=actor, checkpoint=checkpoint)
+    check_decoding(decoding)
+    chosen = make_policy(policy, device=device, decoding=decoding, planner=planner, actor=actor, checkpoint=checkpoint)
     if policy == "expert":
         console.print("no checkpoints given (--planner/--actor or --checkpoint): running the scripted expert",
                       soft_wrap=True)
@@ -231,6 +236,7 @@ def evaluate(
     actor: Optional[str] = ACTOR_OPTION,
     checkpoint: Optional[str] = CHECKPOINT_OPTION,
     device: Optional[str] = typer.Option(None, help="where the policy's models run: cpu (default) | cuda"),
+    decoding: Optional[str] = typer.Option(None, help=DECODING_HELP + " (default grammar)"),
     seeds: Optional[str] = typer.Option(None, help="test seeds, distinct, >= 0, comma separated (default 200,300,400,500,600)"),
     episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20)"),
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
@@ -247,7 +253,8 @@ def evaluate(
 
     cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
                          seeds=parse_seed_list(seeds), episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
-                         image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device)
+                         image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device,
+                         decoding=decoding)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
     total, results = run_evaluate(out, cfg)
     done = succeeded = 0

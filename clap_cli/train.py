@@ -66,6 +66,8 @@ def finetune_planner(
     no_reason_plan: bool = typer.Option(False, "--no-reason-plan", help="ablation: one round instead of plan, then keypoint"),
     no_reason_objects: bool = typer.Option(False, "--no-reason-objects", help="ablation: no objects before the step"),
     val_every: Optional[int] = VAL_EVERY,
+    decoding: Optional[str] = typer.Option(None, help="validation's decoding: grammar (default: every answer "
+                                                      "parses) | free (strict parsing)"),
     resume: bool = RESUME,
     device: Optional[str] = DEVICE,
 ):
@@ -75,7 +77,7 @@ def finetune_planner(
 
     cfg = resolve_planner_config(preset, config, model=model, steps=steps, epochs=epochs, batch_size=batch_size,
                                  grad_accum=grad_accum, lr=lr, lora_rank=lora_rank, lora_alpha=lora_alpha,
-                                 val_every=val_every, device=device, no_language_plans=no_language_plans,
+                                 val_every=val_every, device=device, decoding=decoding, no_language_plans=no_language_plans,
                                  no_object_positions=no_object_positions, no_last_step=no_last_step,
                                  no_reason_plan=no_reason_plan, no_reason_objects=no_reason_objects)
     run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, "planner")

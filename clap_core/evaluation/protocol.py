@@ -19,6 +19,7 @@ from ..errors import UsageError
 from ..files import append_jsonl, read_jsonl
 from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
+from ..planner.decoding import check_decoding
 from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy
 from ..sim.cameras import CameraConfig
 from ..tasks.env import EnvConfig, process_env
@@ -29,7 +30,7 @@ from .video import VideoRecorder
 
 RESULTS, CONFIG = "results.jsonl", "config.json"
 # settings that must match for a results folder to be resumed: the same policy, checkpoints and protocol
-SAME_RUN = ("policy", "planner", "actor", "checkpoint", "episodes", "max_steps", "image_size")
+SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "episodes", "max_steps", "image_size")
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class EvalConfig:
     actor: str | None = None
     checkpoint: str | None = None
     device: str = "cpu"  # where the policy's models run: cpu | cuda
+    decoding: str = "grammar"  # the planner's: grammar (every answer parses) | free (strict parsing)
 
     def __post_init__(self):
         object.__setattr__(self, "tasks", tuple(self.tasks))
@@ -67,6 +69,7 @@ class EvalConfig:
         check_policy_options(self.policy, self.policy_options())
         if self.device not in ("cpu", "cuda"):
             raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
+        check_decoding(self.decoding)
 
     def policy_options(self) -> dict:
         return {"planner": self.planner, "actor": self.actor, "checkpoint": self.checkpoint}
@@ -96,7 +99,7 @@ def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
     job, config, policy_factory = args
     if _worker_policy is None:
         _worker_policy = policy_factory() if policy_factory else make_policy(
-            config.policy, device=config.device, **config.policy_options())
+            config.policy, device=config.device, decoding=config.decoding, **config.policy_options())
     env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
     video = VideoRecorder(env, size=min(config.image_size, 256), panel=_worker_policy.video_panel) if job.video else None
     result = run_episode(env, _worker_policy, scene_seed(job.seed, job.episode), config.max_steps,

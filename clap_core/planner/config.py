@@ -9,6 +9,7 @@ from typing import Any
 
 from ..errors import UsageError
 from ..training import OptimConfig, resolve_job_config
+from .decoding import DECODINGS
 from .prompts import PromptOptions
 
 LEVEL_CHOICES = ("train", "l1", "l2", "l3", "l4")
@@ -21,6 +22,11 @@ class PlannerConfig:
     lora_alpha: int = 32
     train_vision: bool = True  # LoRA mode: the vision tower is trained (its merger stays frozen)
     gradient_checkpointing: bool = False  # recompute each layer in the backward pass: far less activation memory
+    # the tiny model only: pixels read out of the views by a pointer head (clap_core.planner.pointer) beside the
+    # text loss; a pretrained Qwen keeps its own architecture and writes its coordinates itself
+    pointer_head: bool = False
+    pointer_weight: float = 1.0  # the pointer loss's weight beside the text loss
+    decoding: str = "grammar"  # validation's decoding (clap_core.planner.decoding): grammar | free
     image_size: int = 224  # px per canonical view (a multiple of 28: 14 px patches merged 2 x 2)
     # the data mixture: how many passes over each dataset one epoch makes (1: each sample once)
     trajectory_weight: float = 1.0
@@ -54,7 +60,8 @@ class PlannerConfig:
         problems = []
         if self.image_size < 28 or self.image_size % 28:
             problems.append(f"image_size must be a positive multiple of 28, got {self.image_size}")
-        for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "temperature"):
+        for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "temperature",
+                     "pointer_weight"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must not be negative, got {getattr(self, name)}")
         for name in ("lora_rank", "lora_alpha", "max_new_tokens", "view_draws"):
@@ -68,6 +75,11 @@ class PlannerConfig:
             bad = [lvl for lvl in getattr(self, name) if lvl not in LEVEL_CHOICES]
             if bad or not getattr(self, name):
                 problems.append(f"{name} lists levels among {', '.join(LEVEL_CHOICES)}, got {list(getattr(self, name))}")
+        if self.pointer_head and self.model != "tiny":
+            problems.append("pointer_head is for the tiny model only: a pretrained Qwen keeps its own architecture "
+                            f"and writes its coordinates itself (model {self.model!r})")
+        if self.decoding not in DECODINGS:
+            problems.append(f"decoding is one of {', '.join(DECODINGS)}, got {self.decoding!r}")
         if self.language_plans and not self.reason_plan:
             problems.append("language plans train the plan round, which one-round planning (reason_plan false, "
                             "--no-reason-plan) never runs: also turn them off (--no-language-plans)")
@@ -88,7 +100,7 @@ def resolve_planner_config(preset: str | None = "cpu", config: Path | None = Non
                            steps: int | None = None, epochs: float | None = None, batch_size: int | None = None,
                            grad_accum: int | None = None, lr: float | None = None, lora_rank: int | None = None,
                            lora_alpha: int | None = None, val_every: int | None = None, device: str | None = None,
-                           **ablations: bool) -> PlannerConfig:
+                           decoding: str | None = None, **ablations: bool) -> PlannerConfig:
     """Defaults, then the preset (examples/configs/planner-<preset>.yaml), then `config`, then the flags
     (None: not given). `ablations`: the --no-* flags by their names in ABLATION_FLAGS, True to switch off."""
     unknown = sorted(set(ablations) - set(ABLATION_FLAGS))
@@ -96,7 +108,7 @@ def resolve_planner_config(preset: str | None = "cpu", config: Path | None = Non
         raise UsageError(f"unknown planner switch(es) {', '.join(unknown)}; known: {', '.join(ABLATION_FLAGS)}")
     if steps is not None and epochs is not None:
         raise UsageError("give --steps or --epochs, not both")
-    overrides: dict[str, Any] = {"model": model, "lora_rank": lora_rank, "lora_alpha": lora_alpha}
+    overrides: dict[str, Any] = {"model": model, "lora_rank": lora_rank, "lora_alpha": lora_alpha, "decoding": decoding}
     overrides |= {ABLATION_FLAGS[flag]: False for flag, off in ablations.items() if off}
     optim = {"steps": steps, "epochs": epochs, "batch_size": batch_size, "grad_accum": grad_accum, "lr": lr,
              "val_every": val_every, "device": device}

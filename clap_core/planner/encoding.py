@@ -1,13 +1,15 @@
 """Conversations -> model inputs through the model's own processor and chat template (the same path for
 the tiny and the pretrained model). A training batch is each conversation's prompt, as the processor
 renders it for generation, followed by its answer's tokens and the end-of-turn token; the loss reads
-the answer tokens only, so training sees exactly the token sequence generation produces."""
+the answer tokens only, so training sees exactly the token sequence generation produces. The batch also says
+where each point value of an answer is written (the pointer head's queries and targets)."""
 
 from __future__ import annotations
 
 import torch
 
 from .model import EOS
+from .pointer import query_token_indices
 from .prompts import VIEW_NAMES, Conversation
 
 IGNORE = -100
@@ -40,9 +42,13 @@ class Encoder:
 
     def training_batch(self, conversations: list[Conversation]) -> dict[str, torch.Tensor]:
         """Right-padded prompt + answer sequences with labels on the answer tokens; the images of all
-        conversations that have them, in order."""
+        conversations that have them, in order; pointer_rows, pointer_tokens (the batch row and position of
+        the token before each point value's first digit), pointer_images (its top view's index among the
+        batch's images) and pointer_targets ((Q, 3, 2) pixels)."""
         rows, vision = [], {"pixel_values": [], "image_grid_thw": []}
-        for conv in conversations:
+        pointer = {"pointer_rows": [], "pointer_tokens": [], "pointer_images": [], "pointer_targets": []}
+        images_before = 0
+        for b, conv in enumerate(conversations):
             inputs = self.prompt_inputs(conv)
             answer = torch.tensor(self.answer_ids(conv.answer))
             prompt_len = inputs["input_ids"].shape[1]
@@ -55,9 +61,19 @@ class Encoder:
             for key in vision:
                 if key in inputs:
                     vision[key].append(inputs[key])
+            if conv.images is not None:
+                tokens, targets = query_token_indices(self.tokenizer, conv.answer)
+                pointer["pointer_rows"] += [b] * len(tokens)
+                pointer["pointer_tokens"] += [prompt_len + t for t in tokens]
+                pointer["pointer_images"] += [images_before] * len(tokens)
+                pointer["pointer_targets"] += targets
+                images_before += len(VIEW_NAMES)
         length = max(len(r["input_ids"]) for r in rows)
         pads = TOKEN_FIELDS | {"input_ids": self.pad_id, "labels": IGNORE}
         batch = {key: torch.stack([torch.nn.functional.pad(r[key], (0, length - len(r[key])), value=pad)
                                    for r in rows]) for key, pad in pads.items()}
         batch |= {key: torch.cat(values) for key, values in vision.items() if values}
+        batch |= {key: torch.tensor(values, dtype=torch.long) for key, values in pointer.items() if key != "pointer_targets"}
+        batch["pointer_targets"] = (torch.stack(pointer["pointer_targets"]).float() if pointer["pointer_targets"]
+                                    else torch.zeros(0, len(VIEW_NAMES), 2))
         return batch

@@ -89,8 +89,9 @@ def make_processor(tokenizer, image_size: int):
                                chat_template=QWEN_CHAT_TEMPLATE)
 
 
-def tiny_model_config(tokenizer):
-    """Qwen2.5-VL's architecture at toy size: a 2-layer, 128-wide language model over a 2-block vision tower."""
+def tiny_model_config(tokenizer, image_size: int = 224):
+    """Qwen2.5-VL's architecture at toy size: a 2-layer, 128-wide language model over a 2-block vision tower
+    whose attention window is the whole view (what the pointer head's patch order needs)."""
     from transformers import Qwen2_5_VLConfig
 
     ids = {t: tokenizer.convert_tokens_to_ids(t) for t in SPECIAL_TOKENS}
@@ -99,7 +100,7 @@ def tiny_model_config(tokenizer):
                 rope_parameters={"rope_type": "default", "rope_theta": 10000.0, "mrope_section": [4, 6, 6]},
                 bos_token_id=ids[PAD], eos_token_id=ids[EOS], pad_token_id=ids[PAD], tie_word_embeddings=False)
     vision = dict(depth=2, hidden_size=64, intermediate_size=128, num_heads=2, out_hidden_size=128,
-                  fullatt_block_indexes=[1], window_size=112, patch_size=14, spatial_merge_size=2,
+                  fullatt_block_indexes=[1], window_size=image_size, patch_size=14, spatial_merge_size=2,
                   temporal_patch_size=2)
     return Qwen2_5_VLConfig(text_config=text, vision_config=vision, image_token_id=ids["<|image_pad|>"],
                             video_token_id=ids["<|video_pad|>"], vision_start_token_id=ids["<|vision_start|>"],
@@ -111,14 +112,19 @@ def tiny_processor(image_size: int):
     return make_processor(train_tiny_tokenizer(), image_size)
 
 
-def build_tiny(processor, seed: int = 0):
-    """The tiny model for `processor`'s vocabulary, randomly initialised from `seed`."""
+def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = False, pointer_weight: float = 1.0):
+    """The tiny model for `processor`'s vocabulary and view size, randomly initialised from `seed`; with
+    `pointer`, wrapped with the pointer head (clap_core.planner.pointer)."""
     from transformers import Qwen2_5_VLForConditionalGeneration
 
-    config = tiny_model_config(processor.tokenizer)
+    from .pointer import GroundedPlanner
+
+    config = tiny_model_config(processor.tokenizer, image_size)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         model = Qwen2_5_VLForConditionalGeneration(config)
+        if pointer:
+            model = GroundedPlanner(model, pointer_weight=pointer_weight)
     model.generation_config.pad_token_id = config.pad_token_id
     model.generation_config.eos_token_id = config.eos_token_id
     return model
@@ -195,9 +201,12 @@ def load_planner(directory: Path, base: str | None, trainable: bool = False, tra
     folder holds a whole model). `trainable`: adapters (and the vision tower) left trainable, for resuming."""
     from peft import PeftModel
 
+    from .pointer import GroundedPlanner, has_pointer
+
     directory = Path(directory)
     if base is None:
-        return load_pretrained(str(directory), dtype)
+        model = load_pretrained(str(directory), dtype)
+        return GroundedPlanner.from_pretrained(directory, model).to(dtype) if has_pointer(directory) else model
     model = load_pretrained(base, dtype)
     missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
     if any(not key.startswith("merger.") for key in missing):

@@ -2,13 +2,17 @@
 
     planner = Planner.from_pretrained("runs/planner")
     session = planner.session("open the top drawer")
-    out = session.step(views)        # views: the full scene's canonical Views (rgb used)
-    out.step, out.keypoint           # the step instruction for the actor, the 3D keypoint to zoom at
+    out = session.step(env.observe())   # an Observation (fused and rendered here), or the canonical Views
+    out.step, out.keypoint              # the step instruction for the actor, the 3D keypoint to zoom at
     if out.error: out = session.step(views, sample=True)   # a retry with sampling
+
+Answers are decoded under their grammar by default (clap_core.planner.decoding: every answer parses);
+`decoding="free"` generates freely and parses strictly.
 
 Round 1 (the plan of the current sub-task) runs when a sub-task begins: at the first call, and at the
 first call after one whose step was the last step of the current plan (that step has been executed by
-the time of this call). Without the previous step as input (the last-step ablation) round 1 gives the
+the time of this call). Which plan step a generated step is, is the plan step most like it (word
+sequence similarity, `plan_position`), so a paraphrased or slightly wrong last step still ends the sub-task. Without the previous step as input (the last-step ablation) round 1 gives the
 whole plan and runs once; in one-round mode it never runs. Round 2 runs at every call. A call whose
 output does not parse keeps the session as it was (the same rounds run again on the next call) and
 reports the typed error in `PlannerStep.error` instead of raising.
@@ -16,6 +20,7 @@ reports the typed error in `PlannerStep.error` instead of raising.
 
 from __future__ import annotations
 
+import difflib
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,27 +29,27 @@ import torch
 
 from ..data.trajectories import INITIAL_STEP
 from ..errors import UsageError
-from ..geometry import ViewGeometry, Views, point_from_pixels
+from ..geometry import ViewGeometry, Views, fuse_observation, point_from_pixels, render_views, stack_frames
+from ..tasks.env import Observation
 from ..training import from_plain, model_dir, read_config
 from . import prompts
 from .config import PlannerConfig
+from .decoding import Decoder, check_decoding
 from .encoding import Encoder
 from .model import TINY, load_planner, load_processor
 from .prompts import Conversation, PlannerOutputError
 
+# a generated step counts as a plan step only if at least this similar to it (difflib ratio over words)
+SAME_STEP = 0.5
 
-def generate(model, encoder: Encoder, conversation: Conversation, max_new_tokens: int, sample: bool = False,
-             temperature: float = 0.7, top_p: float = 0.9, seed: int = 0) -> tuple[str, int]:
-    """The model's answer to a conversation's prompt (greedy, or sampled with `seed`), and its token count."""
-    device = next(model.parameters()).device
-    inputs = {k: v.to(device) for k, v in encoder.prompt_inputs(conversation).items()}
-    settings = dict(do_sample=True, temperature=temperature, top_p=top_p) if sample else dict(do_sample=False)
-    with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []), torch.no_grad():
-        torch.manual_seed(seed)  # sampling draws from torch's generator: seeded here, restored after
-        out = model.generate(**inputs, max_new_tokens=max_new_tokens, pad_token_id=encoder.pad_id,
-                             eos_token_id=encoder.eos_id, **settings)
-    new = out[0, inputs["input_ids"].shape[1]:]
-    return encoder.tokenizer.decode(new, skip_special_tokens=True), int(len(new))
+
+def plan_position(step: str, plan: list[str]) -> int | None:
+    """The index of the plan step most like `step` (word-sequence similarity; the later one on a tie), or
+    None when none is at least SAME_STEP alike."""
+    words = step.lower().split()
+    scores = [difflib.SequenceMatcher(None, words, s.lower().split()).ratio() for s in plan]
+    best = max(range(len(plan)), key=lambda i: (scores[i], i), default=None)
+    return best if best is not None and scores[best] >= SAME_STEP else None
 
 
 @dataclass
@@ -64,14 +69,19 @@ class PlannerStep:
 
 
 class Planner:
-    def __init__(self, model, processor, config: PlannerConfig):
+    def __init__(self, model, processor, config: PlannerConfig, decoding: str | None = None):
         self.model, self.config = model.eval(), config
         self.encoder = Encoder(processor)
         self.geometry = ViewGeometry(resolution=config.image_size)
+        self.decoder = Decoder(self.model, self.encoder, config.image_size, config.prompt_options,
+                               check_decoding(decoding or config.decoding), config.max_new_tokens,
+                               config.temperature, config.top_p)
 
     @classmethod
-    def from_pretrained(cls, run_dir: Path | str, device: str | torch.device | None = None) -> "Planner":
-        """A run folder written by `clap finetune-planner` (clap_core.training.train with a PlannerJob)."""
+    def from_pretrained(cls, run_dir: Path | str, device: str | torch.device | None = None,
+                        decoding: str | None = None) -> "Planner":
+        """A run folder written by `clap finetune-planner` (clap_core.training.train with a PlannerJob);
+        `decoding`: "grammar" or "free" (None: the run's own setting, grammar unless it said otherwise)."""
         run = read_config(run_dir)
         if run.get("kind") != "planner":
             raise UsageError(f"{run_dir} holds a {run.get('kind')} run, not a planner")
@@ -80,7 +90,7 @@ class Planner:
         dtype = torch.bfloat16 if device.type == "cuda" else torch.float32
         folder = model_dir(run_dir)
         model = load_planner(folder, None if config.model == TINY else config.model, dtype=dtype)
-        return cls(model.to(device), load_processor(str(folder), config.image_size), config)
+        return cls(model.to(device), load_processor(str(folder), config.image_size), config, decoding)
 
     def session(self, instruction: str, seed: int = 0) -> "PlannerSession":
         return PlannerSession(self, instruction, seed)
@@ -99,13 +109,21 @@ class PlannerSession:
         return self.options.reason_plan and (self.plan is None or (self.plan_done and self.options.last_step))
 
     def _generate(self, conversation: Conversation, sample: bool) -> tuple[str, int]:
-        cfg = self.planner.config
-        return generate(self.planner.model, self.planner.encoder, conversation, cfg.max_new_tokens, sample,
-                        cfg.temperature, cfg.top_p, seed=self.seed * 1_000_003 + self.calls)
+        answer = self.planner.decoder.answer(conversation, sample, seed=self.seed * 1_000_003 + self.calls)
+        return answer.text, answer.tokens
 
-    def step(self, views: Views, sample: bool = False) -> PlannerStep:
+    def views(self, seen: Observation | Views) -> Views:
+        """The canonical views the planner reads: given, or fused and rendered from a live observation."""
+        if isinstance(seen, Views):
+            return seen
+        if isinstance(seen, Observation):
+            cloud = fuse_observation(stack_frames(seen.frames))
+            return render_views(cloud.points, cloud.colors, self.planner.geometry)
+        raise UsageError(f"the planner reads an Observation (env.observe()) or canonical Views, got {type(seen).__name__}")
+
+    def step(self, seen: Observation | Views, sample: bool = False) -> PlannerStep:
         start, cfg = time.perf_counter(), self.planner.config
-        rgb = views.rgb
+        rgb = self.views(seen).rgb
         if rgb.shape[-4:] != (3, 3, cfg.image_size, cfg.image_size):
             raise UsageError(f"the planner reads 3 views of {cfg.image_size} px RGB, got rgb of shape {tuple(rgb.shape)}")
         self.calls += 1
@@ -129,6 +147,6 @@ class PlannerSession:
             out.objects, out.step, out.keypoint_pixels = answer.objects, answer.step, answer.keypoint_pixels
             out.keypoint = point_from_pixels(answer.keypoint_pixels, self.planner.geometry)
             self.previous_step = answer.step
-            self.plan_done = plan is not None and answer.step == plan[-1]
+            self.plan_done = plan is not None and plan_position(answer.step, plan) == len(plan) - 1
         out.seconds = time.perf_counter() - start
         return out

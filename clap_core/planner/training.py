@@ -34,8 +34,8 @@ from .mixture import (LanguagePlanConversations, Mixture, ObjectConversations, S
                       TrajectoryPlanConversations)
 from .model import (TINY, add_lora, build_tiny, load_planner, load_pretrained, load_processor, save_planner,
                     tiny_processor)
+from .decoding import Answer, Decoder
 from .prompts import PlannerOutputError
-from .session import generate
 
 CACHE_FOLDER = ".planner-cache"
 MODEL_INPUTS = ("input_ids", "attention_mask", "mm_token_type_ids", "labels", "pixel_values", "image_grid_thw")
@@ -79,7 +79,7 @@ class PlannerJob:
     def build_model(self) -> torch.nn.Module:
         cfg = self.config
         if cfg.model == TINY:
-            model = build_tiny(self.processor, cfg.seed)  # every weight trains
+            model = build_tiny(self.processor, cfg.seed, cfg.image_size, cfg.pointer_head, cfg.pointer_weight)  # all trains
         else:
             model = add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.train_vision)
         return self._checkpointing(model)
@@ -157,8 +157,12 @@ class PlannerJob:
 
     # --- training and validation
     def loss(self, model: torch.nn.Module, batch: dict) -> tuple[torch.Tensor, dict[str, float]]:
-        out = model(**{k: batch[k] for k in MODEL_INPUTS if k in batch})
-        return out.loss, {"answer_tokens": float((batch["labels"] != -100).sum())}
+        parts = {"answer_tokens": float((batch["labels"] != -100).sum())}
+        inputs = {k: batch[k] for k in MODEL_INPUTS if k in batch}
+        if not self.config.pointer_head:
+            return model(**inputs).loss, parts
+        out = model(**inputs, **{k: batch[k] for k in POINTER_INPUTS})
+        return out["loss"], parts | {"text_loss": float(out["text_loss"]), "pointer_loss": float(out["pointer_loss"])}
 
     def baseline_keypoints(self) -> dict[str, np.ndarray]:
         """The mean keypoint of every step instruction over the training episodes (unaugmented)."""
@@ -170,48 +174,111 @@ class PlannerJob:
             self._baseline = {step: np.mean(points, axis=0) for step, points in sums.items()}
         return self._baseline
 
+    def decoder(self, model: torch.nn.Module) -> Decoder:
+        cfg = self.config
+        return Decoder(model, self.encoder, cfg.image_size, cfg.prompt_options, cfg.decoding, cfg.max_new_tokens,
+                       cfg.temperature, cfg.top_p)
+
     def validate(self, model: torch.nn.Module, loader) -> dict[str, float]:
-        cfg, geometry = self.config, self.geometry
-        baseline = self.baseline_keypoints()
-        everywhere = np.mean(list(baseline.values()), axis=0)
-        tally: dict[str, list[float]] = {}
-
-        def add(name, value):
-            tally.setdefault(name, []).append(float(value))
-
+        """Generated answers scored against the truth (see `score_answers`), and the image check: the
+        teacher-forced loss of the image conversations with their views and with another sample's views."""
+        decoder, tally = self.decoder(model), Tally()
         for batch in loader:
             for conv in batch["conversations"]:
-                raw, _ = generate(model, self.encoder, conv, cfg.max_new_tokens)
-                try:
-                    if conv.kind == "plan":
-                        add("plan_exact_match", prompts.parse_plan(raw) == conv.target["plan"])
-                        add("parsed", 1)
-                        continue
-                    if conv.kind == "objects":
-                        objects = prompts.parse_objects(raw, cfg.image_size)
-                    else:
-                        answer = prompts.parse_round2(raw, cfg.image_size, self.config.prompt_options)
-                        objects = answer.objects
-                except PlannerOutputError:
-                    add("parsed", 0)
-                    if conv.kind != "objects":
-                        add(f"{conv.kind}_exact_match", 0)
-                    continue
-                add("parsed", 1)
-                for name, truth in conv.target["objects"].items():
-                    if name in objects:
-                        add("object_px", _pixel_error(objects[name], truth))
-                if conv.kind != "step":
-                    continue
-                add("step_exact_match", answer.step == conv.target["step"])
-                truth = conv.target["keypoint"].double()
-                add("keypoint_px", _pixel_error(answer.keypoint_pixels, conv.target["keypoint_pixels"]))
-                add("keypoint_cm", 100 * torch.linalg.norm(point_from_pixels(answer.keypoint_pixels, geometry) - truth))
-                guess = torch.as_tensor(baseline.get(conv.target["step"], everywhere))
-                add("baseline_keypoint_cm", 100 * torch.linalg.norm(guess - truth))
-                guess_pixels = project(guess, geometry)[0]
-                add("baseline_keypoint_px", _pixel_error(guess_pixels, conv.target["keypoint_pixels"]))
-        return {name: float(np.mean(values)) for name, values in tally.items()}
+                score_answer(tally, conv, decoder.answer(conv), self.config, self.geometry, self.baseline_keypoints())
+            image_rows = [c for c in batch["conversations"] if c.images is not None]
+            if len(image_rows) > 1:
+                shuffled = [prompts.Conversation(c.kind, c.prompt, c.answer, image_rows[i - 1].images)
+                            for i, c in enumerate(image_rows)]
+                for name, convs in (("image_loss", image_rows), ("image_loss_shuffled_views", shuffled)):
+                    loss, _ = self.loss(model, _to(self.collate(convs), next(model.parameters()).device))
+                    tally.add(name, float(loss))
+        return tally.summary()
+
+
+POINTER_INPUTS = ("pointer_rows", "pointer_tokens", "pointer_images", "pointer_targets")
+
+
+def _to(batch: dict, device) -> dict:
+    return {k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+
+
+class Tally:
+    """Values per metric; `summary` gives means, and medians and 90th percentiles of the `DISTRIBUTIONS`."""
+
+    DISTRIBUTIONS = ("keypoint_cm", "keypoint_px", "object_cm", "object_px")
+
+    def __init__(self):
+        self.values: dict[str, list[float]] = {}
+
+    def add(self, name: str, value) -> None:
+        self.values.setdefault(name, []).append(float(value))
+
+    def summary(self) -> dict[str, float]:
+        out = {name: float(np.mean(v)) for name, v in self.values.items()}
+        for name in self.DISTRIBUTIONS:
+            if name in self.values:
+                out[f"{name}_median"] = float(np.median(self.values[name]))
+                out[f"{name}_p90"] = float(np.percentile(self.values[name], 90))
+        out |= {f"{name}_count": float(len(v)) for name, v in self.values.items() if name in ("parsed", "keypoint_cm",
+                                                                                               "object_cm")}
+        return out
+
+
+def score_answer(tally: Tally, conv: prompts.Conversation, answer: Answer, cfg: PlannerConfig, geometry: ViewGeometry,
+                 baseline: dict[str, np.ndarray]) -> None:
+    """One validation answer's metrics: parse rate; plan and step exact match; the keypoint's error in pixels
+    (mean over views) and cm (3D through the views), over all answers and over those whose step is right; the
+    same for the keypoint as the text wrote it (keypoint_text_cm: differs from keypoint_cm under a pointer head);
+    the baseline (the training mean keypoint of a step instruction, the mean of all where unseen) under the
+    true step and under the step the model chose; each object's error, overall and per object name."""
+    try:
+        if conv.kind == "plan":
+            tally.add("plan_exact_match", prompts.parse_plan(answer.text) == conv.target["plan"])
+            tally.add("parsed", 1)
+            return
+        if conv.kind == "objects":
+            objects = prompts.parse_objects(answer.text, cfg.image_size)
+        else:
+            parsed = prompts.parse_round2(answer.text, cfg.image_size, cfg.prompt_options)
+            objects = parsed.objects
+    except PlannerOutputError:
+        tally.add("parsed", 0)
+        if conv.kind != "objects":
+            tally.add(f"{conv.kind}_exact_match", 0)
+        return
+    tally.add("parsed", 1)
+    for name, truth in conv.target["objects"].items():
+        if name in objects:
+            px = _pixel_error(objects[name], truth)
+            cm = _cm(objects[name], torch.tensor(truth, dtype=torch.float64), geometry)
+            for key, value in (("object_px", px), ("object_cm", cm), (f"object_cm/{name}", cm)):
+                tally.add(key, value)
+    if conv.kind != "step":
+        return
+    everywhere = np.mean(list(baseline.values()), axis=0)
+    right = parsed.step == conv.target["step"]
+    tally.add("step_exact_match", right)
+    truth, truth_px = conv.target["keypoint"].double(), conv.target["keypoint_pixels"]
+    px = _pixel_error(parsed.keypoint_pixels, truth_px)
+    cm = 100 * float(torch.linalg.norm(point_from_pixels(parsed.keypoint_pixels, geometry) - truth))
+    tally.add("keypoint_px", px)
+    tally.add("keypoint_cm", cm)
+    if right:
+        tally.add("keypoint_cm_step_right", cm)
+    if answer.generated != answer.text:
+        written = prompts.parse_round2(answer.generated, cfg.image_size, cfg.prompt_options).keypoint_pixels
+        tally.add("keypoint_text_cm", 100 * float(torch.linalg.norm(point_from_pixels(written, geometry) - truth)))
+    for name, step in (("baseline_keypoint", conv.target["step"]), ("baseline_keypoint_model_step", parsed.step)):
+        guess = torch.as_tensor(baseline.get(step, everywhere))
+        tally.add(f"{name}_cm", 100 * float(torch.linalg.norm(guess - truth)))
+        tally.add(f"{name}_px", _pixel_error(project(guess, geometry)[0], truth_px))
+
+
+def _cm(pixels, truth_pixels, geometry: ViewGeometry) -> float:
+    """3D distance in cm between the points two (3, 2) pixel sets give through the views."""
+    return 100 * float(torch.linalg.norm(point_from_pixels(torch.as_tensor(pixels, dtype=torch.float64), geometry)
+                                         - point_from_pixels(truth_pixels, geometry)))
 
 
 def _pixel_error(predicted, truth) -> float:

@@ -2,7 +2,7 @@
 a 3D keypoint; the fine-grained action predictor, on the views zoomed around that keypoint, gives the action;
 the motion planner executes it.
 
-The planner runs round 1 (the current sub-task's plan) when a sub-task begins and round 2 (objects, step,
+The planner decodes under its answers' grammar unless `decoding="free"`. It runs round 1 (the current sub-task's plan) when a sub-task begins and round 2 (objects, step,
 keypoint) every step, inside a `PlannerSession` that keeps the previous step. A planner failure (output that
 does not parse, a pixel off the image, a keypoint outside the scene) is retried once with sampling; if the
 retry fails too the policy gives up the episode (reason `planner_failure: ...`): acting on a keypoint the
@@ -39,11 +39,11 @@ def gripper_pose(observation: Observation) -> np.ndarray:
 class ClapPolicy(Policy):
     """planner, actor: run folders of `clap finetune-planner` / `clap train-actor`, or "oracle"."""
 
-    def __init__(self, planner: str | Path, actor: str | Path, device: str = "cpu"):
+    def __init__(self, planner: str | Path, actor: str | Path, device: str = "cpu", decoding: str = "grammar"):
         from ..actor import Actor
         from ..planner import Planner
 
-        self.planner = None if planner == ORACLE else Planner.from_pretrained(planner, device=device)
+        self.planner = None if planner == ORACLE else Planner.from_pretrained(planner, device=device, decoding=decoding)
         self.actor = None if actor == ORACLE else Actor.from_pretrained(actor, device=device)
         # an oracle half reads the true scene state through the env; the other half still needs the cameras
         self.privileged = ORACLE in (planner, actor)

@@ -53,13 +53,14 @@ def describe_policy(name: str, options: dict) -> dict:
     return described
 
 
-def make_policy(name: str, device: str = "cpu", **options) -> Policy:
-    """options: planner, actor (run folders or "oracle") for clap; checkpoint (a run folder) for rvt2."""
+def make_policy(name: str, device: str = "cpu", decoding: str = "grammar", **options) -> Policy:
+    """options: planner, actor (run folders or "oracle") for clap; checkpoint (a run folder) for rvt2.
+    decoding: the clap planner's (grammar | free)."""
     given = check_policy_options(name, options)
     if name == "expert":
         from .expert import ExpertPolicy
         return ExpertPolicy()
     from .clap import ClapPolicy, Rvt2Policy
     if name == "clap":
-        return ClapPolicy(given["planner"], given["actor"], device=device)
+        return ClapPolicy(given["planner"], given["actor"], device=device, decoding=decoding)
     return Rvt2Policy(given["checkpoint"], device=device)

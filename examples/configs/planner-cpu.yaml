@@ -1,13 +1,20 @@
-# The tiny planner (Qwen2.5-VL's architecture at toy size, random weights, every weight trained) on 2 CPU
-# cores in about an hour; the numbers behind the step count are in bench/results/planner.txt.
+# The tiny planner (Qwen2.5-VL's architecture at toy size, random weights, every weight trained) with the
+# pointer head that reads its pixels out of the views (clap_core/planner/pointer.py), on 2 CPU cores in about
+# an hour. 112 px views (16 image tokens a view: about 3x the samples/s of 224 px), a quarter of the
+# language-plan passes (plans are learnt early); the measurements behind it are in
+# bench/results/planner_grounding/README.md.
 model: tiny
-image_size: 224
+image_size: 112
+pointer_head: true
+pointer_weight: 1.0
+language_plan_weight: 0.25
+val_samples: 48
 optim:
   lr: 1.0e-3
   batch_size: 8
-  steps: 2000
+  steps: 4000
   epochs: null
   warmup_steps: 100
-  val_every: 500
+  val_every: 1000
   log_every: 10
   save_every: 500

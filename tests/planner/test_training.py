@@ -17,7 +17,7 @@ from .conftest import IMAGE_SIZE
 
 
 def _config(**changes) -> PlannerConfig:
-    values = dict(image_size=IMAGE_SIZE, language_plans=False, object_positions=False, augment=False,
+    values = dict(image_size=IMAGE_SIZE, pointer_head=True, language_plans=False, object_positions=False, augment=False,
                   view_cache=False, followups=0, val_fraction=0.25, val_samples=2, max_new_tokens=200)
     return PlannerConfig(**(values | changes))
 

@@ -1,0 +1,266 @@
+"""How the planner writes an answer: greedy or sampled generation, free or constrained by the answer's grammar,
+and, for a planner with a pointer head, its pixels read out of the views.
+
+Constrained decoding (`grammar`, the default) masks every next token with xgrammar's matcher: the answer's
+keys and their order are fixed, every pixel is an integer inside the image, object names, plan steps and the
+step instruction are free text (no quote, backslash, bracket or control character, not starting with a
+space), so every answer parses. xgrammar because it is the maintained engine behind vLLM, SGLang and
+TensorRT-LLM, compiles a grammar for the tiny byte-level vocabulary in milliseconds, masks a token in
+microseconds and says which text the grammar forces next. The grammar bounds every part (at most MAX_OBJECTS
+objects, MAX_PLAN_STEPS plan steps, strings of at most TEXT_CHARS characters), and generation may run as many
+tokens as the longest answer it allows has characters, so no answer is cut off.
+
+Forced text costs no forward pass of its own: the loop (`Decoder._constrained`, on the model's KV cache)
+appends what the grammar forces (keys, punctuation) to the chosen token, and, for a planner with a pointer
+head, the digits of a point value as the pointer reads them (its query is the hidden state of the token
+before the first digit, as in training), then feeds all of it in one forward. The answer is kept in the
+tokenizer's own tokenization of its text (the prefix that re-tokenizing changes is fed again), the one
+training used. `free` is plain transformers generation with the strict parser (and the pointer's readout
+written in afterwards), which is how the raw parse rate stays measurable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import torch
+
+from ..errors import UsageError
+from . import prompts
+from .encoding import Encoder
+from .pointer import GroundedPlanner, rewrite_points
+from .prompts import N_VIEWS, Conversation, PromptOptions
+
+DECODINGS = ("grammar", "free")
+MAX_OBJECTS = 6
+MAX_PLAN_STEPS = 10
+TEXT_CHARS = 100
+
+
+def check_decoding(decoding: str) -> str:
+    if decoding not in DECODINGS:
+        raise UsageError(f"decoding is one of {', '.join(DECODINGS)}, got {decoding!r}")
+    return decoding
+
+
+def _literal(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+# a JSON string without escapes or brackets, not starting with a space: text the strict parser accepts, and
+# a "[[" that only a point value can hold
+_TEXT = r'"\"" [^"\\\[\]\x00-\x20] [^"\\\[\]\x00-\x1f]{0,%d} "\""'
+POINT_START = "[["
+
+
+def answer_grammar(kind: str, image_size: int, options: PromptOptions) -> str:
+    """The EBNF (xgrammar's dialect) of a compact JSON answer of `kind` ("plan", "step", "objects")."""
+    number = " | ".join(_literal(str(n)) for n in range(image_size))
+    rules = [f"number ::= {number}",
+             'pair ::= "[" number "," number "]"',
+             'points ::= "[" pair' + ' "," pair' * (N_VIEWS - 1) + ' "]"',
+             "text ::= " + _TEXT % (TEXT_CHARS - 1),
+             f'objects ::= "{{" (text ":" points ("," text ":" points){{0,{MAX_OBJECTS - 1}}})? "}}"']
+    if kind == "plan":
+        root = _literal('{"plan":[') + f' text ("," text){{0,{MAX_PLAN_STEPS - 1}}} ' + _literal("]}")
+    elif kind == "objects":
+        root = _literal('{"objects":') + " objects " + _literal("}")
+    elif kind == "step":
+        head = _literal('{"objects":') + " objects " + _literal(',"step":') if options.reason_objects \
+            else _literal('{"step":')
+        root = head + " text " + _literal(',"keypoint":') + " points " + _literal("}")
+    else:
+        raise ValueError(f"unknown answer kind {kind!r}")
+    return "\n".join([f"root ::= {root}"] + rules)
+
+
+def longest_answer(kind: str, image_size: int, options: PromptOptions) -> int:
+    """Characters of the longest answer the grammar allows (a token is at least one character)."""
+    text, far = "x" * TEXT_CHARS, [[image_size - 1] * 2] * N_VIEWS
+    objects = {f"{n:x}".rjust(TEXT_CHARS, "x"): far for n in range(MAX_OBJECTS)}
+    if kind == "plan":
+        return len(prompts.round1_answer([text] * MAX_PLAN_STEPS))
+    if kind == "objects":
+        return len(prompts.objects_answer(objects))
+    return len(prompts.round2_answer(objects, text, far, options))
+
+
+@dataclass
+class Answer:
+    text: str  # the answer to parse: the generated text, its pixels the pointer's readout if there is one
+    generated: str  # the text the model wrote (under grammar decoding with a pointer: the same as text)
+    tokens: int  # tokens the model chose (forced text not counted)
+    forwards: int = 0  # forward passes of the model (prefill included)
+
+
+class Decoder:
+    """Answers conversations with `model`; `decoding` "grammar" or "free"."""
+
+    def __init__(self, model, encoder: Encoder, image_size: int, options: PromptOptions, decoding: str = "grammar",
+                 max_new_tokens: int = 320, temperature: float = 0.7, top_p: float = 0.9):
+        self.model, self.encoder, self.image_size, self.options = model, encoder, image_size, options
+        self.decoding = check_decoding(decoding)
+        self.max_new_tokens, self.temperature, self.top_p = max_new_tokens, temperature, top_p
+        self._grammars: dict[str, object] = {}
+        self.pointer = isinstance(model, GroundedPlanner)
+
+    def _compiled(self, kind: str):
+        import xgrammar
+
+        if kind not in self._grammars:
+            vocab = self.model.config.get_text_config().vocab_size
+            info = xgrammar.TokenizerInfo.from_huggingface(self.encoder.tokenizer, vocab_size=vocab)
+            grammar = answer_grammar(kind, self.image_size, self.options)
+            self._grammars[kind] = xgrammar.GrammarCompiler(info).compile_grammar(grammar)
+        return self._grammars[kind]
+
+    def answer(self, conversation: Conversation, sample: bool = False, seed: int = 0) -> Answer:
+        """The model's answer to a conversation's prompt (greedy, or sampled with `seed`)."""
+        device = next(self.model.parameters()).device
+        inputs = {k: v.to(device) for k, v in self.encoder.prompt_inputs(conversation).items()}
+        with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []), torch.no_grad():
+            torch.manual_seed(seed)  # sampling draws from torch's generator: seeded here, restored after
+            if self.decoding == "grammar":
+                return self._constrained(conversation, inputs, sample)
+            return self._free(conversation, inputs, sample)
+
+    # --- free: transformers' generate, the pointer's readout written in afterwards
+    def _free(self, conversation: Conversation, inputs: dict, sample: bool) -> Answer:
+        settings = dict(do_sample=True, temperature=self.temperature, top_p=self.top_p) if sample \
+            else dict(do_sample=False)
+        out = self.model.generate(**inputs, max_new_tokens=self.max_new_tokens, pad_token_id=self.encoder.pad_id,
+                                  eos_token_id=self.encoder.eos_id, **settings)
+        new = out[0, inputs["input_ids"].shape[1]:]
+        text = self.encoder.tokenizer.decode(new, skip_special_tokens=True)
+        return Answer(self._pointed(conversation, text), text, int(len(new)), int(len(new)))
+
+    def _pointed(self, conversation: Conversation, text: str) -> str:
+        """`text` with every point value replaced by the pointer's readout (a planner without one: unchanged)."""
+        if not self.pointer or conversation.images is None:
+            return text
+        answered = Conversation(conversation.kind, conversation.prompt, text, conversation.images)
+        batch = self.encoder.training_batch([answered])
+        if len(batch["pointer_rows"]) == 0:
+            return text
+        device = next(self.model.parameters()).device
+        batch = {k: v.to(device) for k, v in batch.items()}
+        model_inputs = {k: batch[k] for k in ("input_ids", "attention_mask", "mm_token_type_ids", "pixel_values",
+                                              "image_grid_thw")}
+        pixels = self.model.point(batch["pointer_rows"], batch["pointer_tokens"], batch["pointer_images"], **model_inputs)
+        return rewrite_points(text, list(pixels.cpu()))
+
+    # --- grammar: the constrained loop on the KV cache
+    def _choose(self, logits: torch.Tensor, sample: bool) -> int:
+        if not sample:
+            return int(logits.argmax())
+        probs = torch.softmax(logits / max(self.temperature, 1e-6), dim=-1)
+        ordered, order = probs.sort(descending=True)
+        keep = ordered.cumsum(0) - ordered < self.top_p  # the smallest set whose mass reaches top_p
+        ordered = ordered * keep
+        return int(order[torch.multinomial(ordered / ordered.sum(), 1)])
+
+    def _token_classes(self) -> tuple[list[str], torch.Tensor]:
+        """Each token's first character class (see `_char_class`) and which tokens are digits."""
+        if not hasattr(self, "_classes"):
+            tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
+            pieces = [tokenizer.decode([i]) if i < len(tokenizer) else "" for i in range(vocab)]
+            self._classes = [_char_class(p[0]) if p else "" for p in pieces]
+            self._digits = torch.tensor([p.isdigit() for p in pieces])
+        return self._classes, self._digits
+
+    def _ends_a_word(self, matcher, forced: str, bitmask) -> bool:
+        """Whether the text after `forced` must start a new pre-token (another character class), so that the
+        answer's tokens up to there are the ones the tokenizer gives the whole answer."""
+        import xgrammar
+
+        classes, _ = self._token_classes()
+        probe = matcher.fork()
+        probe.accept_string(forced)
+        probe.fill_next_token_bitmask(bitmask)
+        allowed = torch.ones(len(classes))
+        xgrammar.apply_token_bitmask_inplace(allowed[None], bitmask)
+        last = _char_class(forced[-1])
+        return all(classes[i] != last for i in torch.nonzero(allowed > 0).flatten().tolist())
+
+    def _constrained(self, conversation: Conversation, inputs: dict, sample: bool) -> Answer:
+        import xgrammar
+        from transformers import DynamicCache
+
+        tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
+        _, digit_tokens = self._token_classes()
+        matcher = xgrammar.GrammarMatcher(self._compiled(conversation.kind))
+        bitmask = xgrammar.allocate_token_bitmask(1, vocab)
+        vlm = self.model.vlm if self.pointer else self.model
+        points = self.pointer and conversation.images is not None
+        cache, prompt_length = DynamicCache(), inputs["input_ids"].shape[1]
+        vlm.model.rope_deltas = None  # a text-only prompt must not decode at an earlier prompt's M-RoPE offset
+        if points:
+            out, grids = self.model.prefill(inputs, **{_CACHE: cache})
+        else:
+            out = vlm(**inputs, use_cache=True, **{_CACHE: cache})
+        state = {"out": out, "fed": [], "forwards": 1}  # fed: the answer's tokens in the cache
+
+        def feed(ids: list[int]) -> None:
+            """Put `ids` (the answer's tokens) in the cache: crop to the prefix it shares with them, feed the rest."""
+            fed = state["fed"]
+            keep = next((i for i, (a, b) in enumerate(zip(fed, ids)) if a != b), min(len(fed), len(ids)))
+            surplus = cache.get_seq_length() - (prompt_length + keep)
+            if surplus > 0:
+                cache.crop(-surplus)  # a negative count removes tokens, in transformers 4.x and 5.x alike
+            new = torch.tensor([ids[keep:]], device=inputs["input_ids"].device)
+            state["out"] = vlm(input_ids=new, use_cache=True, output_hidden_states=points, **{_CACHE: cache})
+            state["fed"], state["forwards"] = list(ids), state["forwards"] + 1
+
+        def feed_text() -> None:  # the answer so far in the tokenization training used
+            feed(tokenizer(text, add_special_tokens=False)["input_ids"])
+
+        text, chosen, closing_point = "", 0, False
+        budget = longest_answer(conversation.kind, self.image_size, self.options) + 1
+        while chosen < budget:
+            logits = state["out"].logits[0, -1].float()
+            matcher.fill_next_token_bitmask(bitmask)
+            xgrammar.apply_token_bitmask_inplace(logits[None], bitmask.to(logits.device))
+            if closing_point:  # the pointer's numbers are whole: the value closes next
+                logits[digit_tokens.to(logits.device)] = float("-inf")
+            token = self._choose(logits, sample)
+            chosen, closing_point = chosen + 1, False
+            if not matcher.accept_token(token):
+                raise RuntimeError(f"the grammar refused its own token {token}")  # xgrammar's contract
+            if matcher.is_terminated():
+                break
+            text += tokenizer.decode([token])
+            forced = matcher.find_jump_forward_string()
+            if forced and self._ends_a_word(matcher, forced, bitmask):
+                matcher.accept_string(forced)
+                text += forced
+            else:
+                forced = ""
+            if not forced and not (points and text.endswith(POINT_START)):
+                feed(state["fed"] + [token])
+                continue
+            feed_text()
+            if points and text.endswith(POINT_START):
+                pixels = self.model.read_point(state["out"].hidden_states[-1][0, -1], grids)
+                digits = rewrite_points("[[0,0],[0,0],[0,0]]", [pixels])[2:-2]  # "u,v],[u,v],[u,v"
+                matcher.accept_string(digits)
+                text += digits
+                feed_text()
+                closing_point = True
+        return Answer(text, text, chosen, state["forwards"])
+
+
+def _char_class(char: str) -> str:
+    """The character classes between which the byte-level pre-tokenizer always splits."""
+    return "N" if char.isdigit() else "L" if char.isalpha() else "S" if char.isspace() else "P"
+
+
+def _cache_keyword() -> str:
+    """The KV cache's keyword of a causal LM's forward: `cache` since transformers 5.x, `past_key_values` before."""
+    import inspect
+
+    from transformers import Qwen2_5_VLForConditionalGeneration
+
+    return "cache" if "cache" in inspect.signature(Qwen2_5_VLForConditionalGeneration.forward).parameters \
+        else "past_key_values"
+
+
+_CACHE = _cache_keyword()
