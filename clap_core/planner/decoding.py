@@ -3,8 +3,8 @@ and, for a planner with a pointer head, its pixels read out of the views.
 
 Constrained decoding (`grammar`, the default) masks every next token with xgrammar's matcher: the answer's
 keys and their order are fixed, every pixel is an integer inside the image, object names, plan steps and the
-step instruction are free text (no quote, backslash, bracket or control character, not starting with a
-space), so every answer parses. xgrammar because it is the maintained engine behind vLLM, SGLang and
+step instruction are free text (printable ASCII without quote, backslash or bracket, not starting with
+a space), so every answer parses. xgrammar because it is the maintained engine behind vLLM, SGLang and
 TensorRT-LLM, compiles a grammar for the tiny byte-level vocabulary in milliseconds, masks a token in
 microseconds and says which text the grammar forces next. The grammar bounds every part (at most MAX_OBJECTS
 objects, MAX_PLAN_STEPS plan steps, strings of at most TEXT_CHARS characters), and generation may run as many
@@ -46,9 +46,9 @@ def _literal(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-# a JSON string without escapes or brackets, not starting with a space: text the strict parser accepts, and
-# a "[[" that only a point value can hold
-_TEXT = r'"\"" [^"\\\[\]\x00-\x20] [^"\\\[\]\x00-\x1f]{0,%d} "\""'
+# a JSON string of printable ASCII without quote, backslash or bracket, not starting with a space: text the
+# strict parser accepts, a "[[" that only a point value can hold, and no character split across byte tokens
+_TEXT = r'"\"" [!#-Z^-~] [ !#-Z^-~]{0,%d} "\""'
 POINT_START = "[["
 
 
@@ -158,21 +158,24 @@ class Decoder:
         ordered = ordered * keep
         return int(order[torch.multinomial(ordered / ordered.sum(), 1)])
 
-    def _token_classes(self) -> tuple[list[str], torch.Tensor]:
-        """Each token's first character class (see `_char_class`) and which tokens are digits."""
+    def _token_classes(self) -> tuple[list[str], torch.Tensor, torch.Tensor]:
+        """Each token's first character class (see `_char_class`), which tokens are digits, and which are
+        special tokens other than the end of text (their names would pass for text: "<|image_pad|>")."""
         if not hasattr(self, "_classes"):
             tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
             pieces = [tokenizer.decode([i]) if i < len(tokenizer) else "" for i in range(vocab)]
             self._classes = [_char_class(p[0]) if p else "" for p in pieces]
             self._digits = torch.tensor([p.isdigit() for p in pieces])
-        return self._classes, self._digits
+            self._special = torch.tensor([i >= len(tokenizer) for i in range(vocab)])
+            self._special[[i for i in tokenizer.added_tokens_decoder if i < vocab and i != self.encoder.eos_id]] = True
+        return self._classes, self._digits, self._special
 
     def _ends_a_word(self, matcher, forced: str, bitmask) -> bool:
         """Whether the text after `forced` must start a new pre-token (another character class), so that the
         answer's tokens up to there are the ones the tokenizer gives the whole answer."""
         import xgrammar
 
-        classes, _ = self._token_classes()
+        classes, _, _ = self._token_classes()
         probe = matcher.fork()
         probe.accept_string(forced)
         probe.fill_next_token_bitmask(bitmask)
@@ -186,7 +189,8 @@ class Decoder:
         from transformers import DynamicCache
 
         tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
-        _, digit_tokens = self._token_classes()
+        _, digit_tokens, special_tokens = (t if isinstance(t, list) else t.to(inputs["input_ids"].device)
+                                           for t in self._token_classes())
         matcher = xgrammar.GrammarMatcher(self._compiled(conversation.kind))
         bitmask = xgrammar.allocate_token_bitmask(1, vocab)
         vlm = self.model.vlm if self.pointer else self.model
@@ -219,8 +223,9 @@ class Decoder:
             logits = state["out"].logits[0, -1].float()
             matcher.fill_next_token_bitmask(bitmask)
             xgrammar.apply_token_bitmask_inplace(logits[None], bitmask.to(logits.device))
+            logits[special_tokens] = float("-inf")
             if closing_point:  # the pointer's numbers are whole: the value closes next
-                logits[digit_tokens.to(logits.device)] = float("-inf")
+                logits[digit_tokens] = float("-inf")
             token = self._choose(logits, sample)
             chosen, closing_point = chosen + 1, False
             if not matcher.accept_token(token):

@@ -12,9 +12,9 @@ val_samples: 48
 optim:
   lr: 1.0e-3
   batch_size: 8
-  steps: 4000
+  steps: 3000
   epochs: null
   warmup_steps: 100
-  val_every: 1000
+  val_every: 750
   log_every: 10
   save_every: 500

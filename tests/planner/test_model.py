@@ -6,7 +6,7 @@ import torch
 from clap_core.errors import UsageError
 from clap_core.planner import PlannerConfig, build_job
 from clap_core.planner.model import build_tiny, save_planner
-from clap_core.planner.session import generate
+from clap_core.planner.decoding import DECODINGS, Decoder
 
 from .conftest import IMAGE_SIZE
 
@@ -65,8 +65,11 @@ def test_save_and_load_give_identical_generations(data_dir, pretrained, tmp_path
     assert (tmp_path / "model" / "adapter_config.json").is_file() and (tmp_path / "model" / "adapter_model.safetensors").is_file()
     reloaded = job.load_model(tmp_path / "model")
     model.eval(), reloaded.eval()
-    for conv in (steps[0], steps[7]):
-        assert generate(model, job.encoder, conv, 40) == generate(reloaded, job.encoder, conv, 40)
+    for decoding in DECODINGS:
+        before, after = (Decoder(m, job.encoder, IMAGE_SIZE, job.config.prompt_options, decoding, max_new_tokens=40)
+                         for m in (model, reloaded))
+        for conv in (steps[0], steps[7]):
+            assert before.answer(conv).text == after.answer(conv).text
     trained = {n: p for n, p in model.named_parameters() if p.requires_grad}
     assert trained.keys() == {n for n, p in reloaded.named_parameters() if p.requires_grad}
     assert all(torch.equal(p, dict(reloaded.named_parameters())[n]) for n, p in trained.items())
