@@ -3,8 +3,8 @@ and, for a planner with a pointer head, its pixels read out of the views.
 
 Constrained decoding (`grammar`, the default) masks every next token with xgrammar's matcher: the answer's
 keys and their order are fixed, every pixel is an integer inside the image, object names, plan steps and the
-step instruction are free text (printable ASCII without quote, backslash or bracket, not starting with
-a space), so every answer parses. xgrammar because it is the maintained engine behind vLLM, SGLang and
+step instruction are free text (printable ASCII without quote, backslash or bracket, starting with a
+letter or digit), so every answer parses. xgrammar because it is the maintained engine behind vLLM, SGLang and
 TensorRT-LLM, compiles a grammar for the tiny byte-level vocabulary in milliseconds, masks a token in
 microseconds and says which text the grammar forces next. The grammar bounds every part (at most MAX_OBJECTS
 objects, MAX_PLAN_STEPS plan steps, strings of at most TEXT_CHARS characters), and generation may run as many
@@ -46,9 +46,10 @@ def _literal(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-# a JSON string of printable ASCII without quote, backslash or bracket, not starting with a space: text the
-# strict parser accepts, a "[[" that only a point value can hold, and no character split across byte tokens
-_TEXT = r'"\"" [!#-Z^-~] [ !#-Z^-~]{0,%d} "\""'
+# a JSON string of printable ASCII without quote, backslash or bracket, starting with a letter or digit: text
+# the strict parser accepts, a "[[" that only a point value can hold, no character split across byte tokens,
+# and the punctuation before it always a word of its own (so the keys the grammar forces keep their tokens)
+_TEXT = r'"\"" [A-Za-z0-9] [ !#-Z^-~]{0,%d} "\""'
 POINT_START = "[["
 
 
