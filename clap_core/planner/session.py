@@ -64,7 +64,8 @@ class PlannerStep:
     raw: dict[str, str] = field(default_factory=dict)  # "plan" / "step": the generated texts
     error: PlannerOutputError | None = None
     planned: bool = False  # round 1 ran in this call
-    generated_tokens: int = 0
+    generated_tokens: int = 0  # tokens the model chose (text the grammar forced not counted)
+    forwards: int = 0  # forward passes of the model, prefills included
     seconds: float = 0.0
 
 
@@ -108,9 +109,11 @@ class PlannerSession:
     def needs_plan(self) -> bool:
         return self.options.reason_plan and (self.plan is None or (self.plan_done and self.options.last_step))
 
-    def _generate(self, conversation: Conversation, sample: bool) -> tuple[str, int]:
+    def _generate(self, out: "PlannerStep", conversation: Conversation, sample: bool) -> str:
         answer = self.planner.decoder.answer(conversation, sample, seed=self.seed * 1_000_003 + self.calls)
-        return answer.text, answer.tokens
+        out.generated_tokens += answer.tokens
+        out.forwards += answer.forwards
+        return answer.text
 
     def views(self, seen: Observation | Views) -> Views:
         """The canonical views the planner reads: given, or fused and rendered from a live observation."""
@@ -132,14 +135,12 @@ class PlannerSession:
             plan = self.plan
             if self.needs_plan():
                 prompt = prompts.round1_prompt(self.instruction, self.previous_step, self.options)
-                out.raw["plan"], n = self._generate(Conversation("plan", prompt, ""), sample)
-                out.generated_tokens += n
+                out.raw["plan"] = self._generate(out, Conversation("plan", prompt, ""), sample)
                 plan, out.planned = prompts.parse_plan(out.raw["plan"]), True
                 self.plan, self.plan_done, out.plan = plan, False, plan
             prompt = prompts.round2_prompt(self.instruction, plan or [], self.previous_step, self.options)
-            out.raw["step"], n = self._generate(Conversation("step", prompt, "", images=rgb.detach().cpu().float()),
-                                                sample)
-            out.generated_tokens += n
+            out.raw["step"] = self._generate(out, Conversation("step", prompt, "", images=rgb.detach().cpu().float()),
+                                             sample)
             answer = prompts.parse_round2(out.raw["step"], cfg.image_size, self.options)
         except PlannerOutputError as e:
             out.error = e

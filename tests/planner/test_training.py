@@ -37,7 +37,8 @@ def overfit_run(data_dir, tmp_path_factory):
 
 def test_overfit_planner_replays_its_training_episodes_step_by_step(overfit_run, data_dir):
     job, run = overfit_run
-    assert [r["loss"] for r in read_metrics(run) if "loss" in r][-1] < 0.05
+    # the text's own loss: the pointer's soft cross-entropy against a Gaussian has a floor near 2
+    assert [r["text_loss"] for r in read_metrics(run) if "text_loss" in r][-1] < 0.05
     planner = Planner.from_pretrained(run, device="cpu")
     pixel = ViewGeometry(resolution=IMAGE_SIZE).pixel_size.max()
     trajectories = TrajectoryDataset(data_dir, TrajectoryConfig(followups=0, augment=None, centre_noise=0.0,

@@ -1,0 +1,85 @@
+"""The pointer head: which patch is where, what it reads out, what it learns from, and that it saves and
+loads with the planner."""
+
+import torch
+
+from clap_core.planner.encoding import Encoder, view_images
+from clap_core.planner.model import build_tiny, load_planner, save_planner
+from clap_core.planner.pointer import (GroundedPlanner, PointerHead, patch_grids, point_values, query_token_indices,
+                                       rewrite_points)
+
+from .conftest import IMAGE_SIZE
+
+PATCH = 14
+
+
+def test_patch_grids_put_every_processor_patch_where_it_is_in_the_view(processor):
+    # channel 0 encodes the pixel's row, channel 1 its column: each patch's mean says where the patch is
+    side = torch.arange(IMAGE_SIZE, dtype=torch.float32) / (IMAGE_SIZE - 1)
+    rgb = torch.stack([side[:, None].expand(IMAGE_SIZE, IMAGE_SIZE), side[None].expand(IMAGE_SIZE, IMAGE_SIZE),
+                       torch.zeros(IMAGE_SIZE, IMAGE_SIZE)])
+    out = processor.image_processor(images=view_images(rgb[None]), return_tensors="pt")
+    patches = out["pixel_values"].reshape(len(out["pixel_values"]), 3, -1).mean(-1)  # (patches, channel)
+    grid = patch_grids(patches, out["image_grid_thw"], merge=2)[0]
+    rows, cols = grid[0], grid[1]
+    assert grid.shape[-2:] == (IMAGE_SIZE // PATCH,) * 2
+    assert torch.all(rows[1:] > rows[:-1]) and torch.allclose(rows, rows[:, :1].expand_as(rows))
+    assert torch.all(cols[:, 1:] > cols[:, :-1]) and torch.allclose(cols, cols[:1].expand_as(cols))
+
+
+def test_readout_is_the_peak_patch_centre_refined_by_its_neighbours():
+    head = PointerHead(text_dim=8, vision_dim=8, patch_size=PATCH)
+    h = w = 4
+    logits = torch.full((1, 3, h * w), -30.0)
+    logits[0, 0, 1 * w + 2] = 10.0  # view 0: row 1, column 2 alone
+    logits[0, 1, 0] = logits[0, 1, 1] = 10.0  # view 1: two neighbours alike -> their midpoint
+    logits[0, 2, 3 * w + 3] = 10.0
+    logits[0, 2, 0] = 9.0  # a far second peak is ignored
+    pixels = head.readout(logits, h, w)[0]
+    centre = (PATCH - 1) / 2
+    assert torch.allclose(pixels[0], torch.tensor([2 * PATCH + centre, PATCH + centre]))
+    assert torch.allclose(pixels[1], torch.tensor([PATCH / 2 + centre, centre]))
+    assert torch.allclose(pixels[2], torch.tensor([3 * PATCH + centre, 3 * PATCH + centre]))
+
+
+def test_the_loss_is_lowest_when_the_scores_peak_at_the_target():
+    head = PointerHead(text_dim=8, vision_dim=8, patch_size=PATCH)
+    h = w = 4
+    target = torch.tensor([[[2 * PATCH + 6.5, PATCH + 6.5]] * 3])  # (1, 3, 2): row 1, column 2
+    right, wrong = torch.zeros(1, 3, h * w), torch.zeros(1, 3, h * w)
+    right[..., 1 * w + 2] = 2.0  # about as peaked as the target itself
+    wrong[..., 3 * w + 0] = 2.0
+    assert head.loss(right, target, h, w) < head.loss(torch.zeros(1, 3, h * w), target, h, w) < head.loss(wrong, target, h, w)
+
+
+def test_point_values_are_found_rewritten_and_queried_before_their_first_digit(processor):
+    answer = '{"objects":{"red cup":[[1,2],[3,4],[5,6]]},"step":"grasp it","keypoint":[[10,20],[30,40],[50,55]]}'
+    values = point_values(answer)
+    assert [answer[i] for i, _ in values] == ["1", "1"]
+    assert values[1][1].tolist() == [[10, 20], [30, 40], [50, 55]]
+    new = rewrite_points(answer, [torch.tensor([[0.4, 0.6]] * 3), torch.tensor([[7.5, 8.49]] * 3)])
+    assert '"red cup":[[0,1],[0,1],[0,1]]' in new and '"keypoint":[[8,8],[8,8],[8,8]]' in new
+    indices, pixels = query_token_indices(processor.tokenizer, answer)
+    tokens = processor.tokenizer(answer, add_special_tokens=False)["input_ids"]
+    written = [processor.tokenizer.decode(tokens[:i + 1]) for i in indices]
+    assert [w.endswith("[[") for w in written] == [True, True]
+    assert [answer[len(w)] for w in written] == ["1", "1"] and torch.equal(pixels[1], values[1][1])
+
+
+def test_a_planner_with_a_pointer_saves_and_loads_bit_for_bit(processor, tmp_path):
+    model = build_tiny(processor, seed=3, image_size=IMAGE_SIZE, pointer=True)
+    torch.nn.init.normal_(model.head.query.weight)  # not the initial values a fresh head would have
+    save_planner(model, processor, tmp_path)
+    reloaded = load_planner(tmp_path, base=None)
+    assert isinstance(reloaded, GroundedPlanner)
+    a, b = model.state_dict(), reloaded.state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    from clap_core.planner.prompts import Conversation
+
+    encoder = Encoder(processor)
+    conv = Conversation("step", "where?", '{"step":"grasp","keypoint":[[1,2],[3,4],[5,6]]}',
+                        images=torch.rand(3, 3, IMAGE_SIZE, IMAGE_SIZE))
+    batch = encoder.training_batch([conv])
+    keys = ("pointer_rows", "pointer_tokens", "pointer_images")
+    inputs = {k: v for k, v in batch.items() if k not in keys + ("labels", "pointer_targets")}
+    assert torch.equal(model.point(*(batch[k] for k in keys), **inputs), reloaded.point(*(batch[k] for k in keys), **inputs))
