@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# CLAP end to end on 2 CPU cores (about two hours): collect a small training set of three tasks (8 training
-# variations), fine-tune the tiny planner, train the tiny actor and the RVT-2 baseline on the same data, then
+# CLAP end to end on 2 CPU cores (about three hours): collect a small training set of three tasks (8 training
+# variations) with 200 object-position scenes per variation (what grounds the planner), fine-tune the tiny planner, train the tiny actor and the RVT-2 baseline on the same data, then
 # score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
 # planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those 8 L1 variations and the 8 L2
 # variations that give the same tasks new colours.
@@ -11,14 +11,14 @@
 set -euo pipefail
 OUT=${OUT:-runs/cpu-recipe}
 EPISODES=${EPISODES:-10}          # demonstrations per training variation (GemBench's paper setting: 20 or 100)
-OBJECT_SCENES=${OBJECT_SCENES:-10}
+OBJECT_SCENES=${OBJECT_SCENES:-200}  # per variation, from seed 1000 on: no scene of a test seed (200, 300)
 IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
 WORKERS=${WORKERS:-2}
-# what the measured run used; the three trainings share the 2 cores for about an hour (RVT-2's two stages
-# cost about twice the actor per step, so it gets fewer steps in the same time)
-PLANNER_STEPS=${PLANNER_STEPS:-2000}
-ACTOR_STEPS=${ACTOR_STEPS:-2500}
-RVT2_STEPS=${RVT2_STEPS:-1200}
+# what the measured run used; the three trainings share the 2 cores for about an hour and a half (RVT-2's two
+# stages cost about 1.5 times the actor per step, so it gets fewer steps in at least the same time)
+PLANNER_STEPS=${PLANNER_STEPS:-3000}
+ACTOR_STEPS=${ACTOR_STEPS:-1800}
+RVT2_STEPS=${RVT2_STEPS:-1300}
 EVAL_SEEDS=${EVAL_SEEDS:-200}
 EVAL_EPISODES=${EVAL_EPISODES:-5}
 
@@ -26,9 +26,10 @@ L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up
 L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
 
 clap collect "$OUT/data" --tasks "$L1" --episodes-per-variation "$EPISODES" --image-size "$IMAGE" --workers "$WORKERS"
-clap collect "$OUT/data" --tasks "$L1" --object-scenes "$OBJECT_SCENES" --image-size "$IMAGE" --workers "$WORKERS"
-# GemBench's validation seed is 100: held-out episodes of the same variations
-clap collect "$OUT/val" --tasks "$L1" --episodes-per-variation 2 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
+clap collect "$OUT/data" --tasks "$L1" --object-scenes "$OBJECT_SCENES" --seed 1000 --image-size "$IMAGE" --workers "$WORKERS"
+# GemBench's validation seed is 100: held-out episodes and object scenes of the same variations
+clap collect "$OUT/val" --tasks "$L1" --episodes-per-variation 5 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
+clap collect "$OUT/val" --tasks "$L1" --object-scenes 25 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
 
 train() {  # a finished run folder is kept; an interrupted one resumes
   local out=$1; shift

@@ -27,3 +27,10 @@ def test_a_missing_data_dir_exits_2_and_writes_nothing(tmp_path):
     result = CliRunner().invoke(app, ["finetune-planner", str(tmp_path / "nothing"), "--out", str(tmp_path / "run")])
     assert result.exit_code == 2 and "does not exist" in result.output
     assert not (tmp_path / "run").exists()
+
+
+def test_an_unknown_decoding_exits_2_and_writes_nothing(data_dir, tmp_path):
+    result = CliRunner().invoke(app, ["finetune-planner", str(data_dir), "--out", str(tmp_path / "run"),
+                                      "--decoding", "beam"])
+    assert result.exit_code == 2 and "grammar, free" in result.output
+    assert not (tmp_path / "run").exists()
