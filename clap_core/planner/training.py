@@ -73,7 +73,22 @@ class PlannerJob:
         planner = config_dict(self.config)
         del planner["optim"]  # the loop records it beside the job
         return {"planner": planner, "data_dir": str(self.data_dir),
-                "val_data_dir": None if self.val_data_dir is None else str(self.val_data_dir)}
+                "val_data_dir": None if self.val_data_dir is None else str(self.val_data_dir),
+                "grounding_vocabulary": self.grounding_vocabulary()}
+
+    def grounding_vocabulary(self) -> dict[str, list[str]]:
+        """What the planner was shown with pixels to ground: the variations of its training episodes and
+        object scenes, and every object name they put in an answer (a from-scratch planner knows no other)."""
+        sources = self.train_dataset().sources
+        variations, names = set(), set()
+        for episode in sources["steps"][0].trajectories.episodes.values():
+            variations.add(episode.id)
+            names |= {name for kf in episode.keyframes for name in kf.objects}
+        if "object_positions" in sources:
+            for scene in sources["object_positions"][0].scenes.scenes:
+                variations.add(f"{scene.task}+{scene.variation}")
+                names |= set(scene.objects)
+        return {"variations": sorted(variations), "objects": sorted(names)}
 
     # --- the model
     def build_model(self) -> torch.nn.Module:

@@ -35,8 +35,9 @@ def check_policy_options(name: str, options: dict) -> dict:
 
 
 def describe_policy(name: str, options: dict) -> dict:
-    """What result files record: each run folder, the data it was trained on and the levels its language
-    plans and object scenes covered (from the run's config.json; models are not loaded)."""
+    """What result files record: each run folder, the data it was trained on, the levels its language
+    plans and object scenes covered and, for a planner, the variations and object names it was shown to
+    ground (from the run's config.json; models are not loaded)."""
     described = {}
     for key, value in check_policy_options(name, options).items():
         if value == ORACLE:
@@ -47,6 +48,7 @@ def describe_policy(name: str, options: dict) -> dict:
         planner = job.get("planner", {})
         described[key] = {"run": str(value), "kind": run.get("kind"), "data_dir": job.get("data_dir"),
                           "val_data_dir": job.get("val_data_dir"),
+                          **({"grounding_vocabulary": job["grounding_vocabulary"]} if "grounding_vocabulary" in job else {}),
                           **{k: planner[k] for k in ("model", "plan_levels", "object_levels") if k in planner},
                           **{k: job[k] for k in ("encoders", "baseline", "siglip", "dinov2") if k in job},
                           "optim": run.get("optim")}

@@ -19,6 +19,10 @@ def test_one_training_step_through_the_cli(data_dir, tmp_path):
     assert result.exit_code == 0, result.output
     saved = json.loads((run / "config.json").read_text())
     assert saved["job"]["planner"]["last_step"] is False and saved["optim"]["steps"] == 1
+    # what the planner was shown to ground: the training variations' episodes and object scenes only
+    vocabulary = saved["job"]["grounding_vocabulary"]
+    assert vocabulary["variations"] == ["open_drawer+0", "push_button+0"]
+    assert "button with the maroon base" in vocabulary["objects"]
     assert {"config.json", "model.safetensors", "tokenizer.json"} <= {p.name for p in (run / "model").iterdir()}
     assert Planner.from_pretrained(run, device="cpu").config.image_size == IMAGE_SIZE
 
