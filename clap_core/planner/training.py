@@ -206,7 +206,8 @@ class PlannerJob:
                 shuffled = [prompts.Conversation(c.kind, c.prompt, c.answer, image_rows[i - 1].images)
                             for i, c in enumerate(image_rows)]
                 for name, convs in (("image_loss", image_rows), ("image_loss_shuffled_views", shuffled)):
-                    loss, _ = self.loss(model, _to(self.collate(convs), next(model.parameters()).device))
+                    with torch.no_grad():
+                        loss, _ = self.loss(model, _to(self.collate(convs), next(model.parameters()).device))
                     tally.add(name, float(loss))
         return tally.summary()
 
