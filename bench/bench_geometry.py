@@ -18,6 +18,8 @@ import statistics
 import sys
 import time
 
+from threads import pin_threads
+
 
 def _threads_from_argv() -> int:
     parser = argparse.ArgumentParser(add_help=False)
@@ -25,8 +27,7 @@ def _threads_from_argv() -> int:
     return parser.parse_known_args(sys.argv[1:])[0].threads
 
 
-for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_variable] = str(_threads_from_argv())
+pin_threads(_threads_from_argv())
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402

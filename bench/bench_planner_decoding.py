@@ -18,6 +18,8 @@ import sys
 import time
 from pathlib import Path
 
+from threads import pin_threads
+
 
 def _args():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -33,8 +35,7 @@ def _args():
 
 
 ARGS = _args()
-for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ[_variable] = str(ARGS.threads)
+pin_threads(ARGS.threads)
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
