@@ -104,6 +104,12 @@ class Decoder:
         self._grammars: dict[str, object] = {}
         self.pointer = isinstance(model, GroundedPlanner)
 
+    @classmethod
+    def for_config(cls, model, encoder: Encoder, config, decoding: str | None = None) -> "Decoder":
+        """The decoder a PlannerConfig describes (`decoding`: overrides its own)."""
+        return cls(model, encoder, config.image_size, config.prompt_options, decoding or config.decoding,
+                   config.max_new_tokens, config.temperature, config.top_p)
+
     def _compiled(self, kind: str):
         import xgrammar
 

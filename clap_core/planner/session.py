@@ -34,7 +34,7 @@ from ..tasks.env import Observation
 from ..training import from_plain, model_dir, read_config
 from . import prompts
 from .config import PlannerConfig
-from .decoding import Decoder, check_decoding
+from .decoding import Decoder
 from .encoding import Encoder
 from .model import TINY, load_planner, load_processor
 from .prompts import Conversation, PlannerOutputError
@@ -74,9 +74,7 @@ class Planner:
         self.model, self.config = model.eval(), config
         self.encoder = Encoder(processor)
         self.geometry = ViewGeometry(resolution=config.image_size)
-        self.decoder = Decoder(self.model, self.encoder, config.image_size, config.prompt_options,
-                               check_decoding(decoding or config.decoding), config.max_new_tokens,
-                               config.temperature, config.top_p)
+        self.decoder = Decoder.for_config(self.model, self.encoder, config, decoding)
 
     @classmethod
     def from_pretrained(cls, run_dir: Path | str, device: str | torch.device | None = None,

@@ -189,15 +189,10 @@ class PlannerJob:
             self._baseline = {step: np.mean(points, axis=0) for step, points in sums.items()}
         return self._baseline
 
-    def decoder(self, model: torch.nn.Module) -> Decoder:
-        cfg = self.config
-        return Decoder(model, self.encoder, cfg.image_size, cfg.prompt_options, cfg.decoding, cfg.max_new_tokens,
-                       cfg.temperature, cfg.top_p)
-
     def validate(self, model: torch.nn.Module, loader) -> dict[str, float]:
         """Generated answers scored against the truth (see `score_answers`), and the image check: the
         teacher-forced loss of the image conversations with their views and with another sample's views."""
-        decoder, tally = self.decoder(model), Tally()
+        decoder, tally = Decoder.for_config(model, self.encoder, self.config), Tally()
         for batch in loader:
             for conv in batch["conversations"]:
                 score_answer(tally, conv, decoder.answer(conv), self.config, self.geometry, self.baseline_keypoints())
