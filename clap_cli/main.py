@@ -131,6 +131,9 @@ def collect(
     image_size: Optional[int] = typer.Option(None, help="camera resolution in pixels (default 256)"),
     followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
     object_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes per variation instead of demonstrations"),
+    library_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes of the object library "
+                                                            "(random objects in any palette colour, no task: the "
+                                                            "planner's grounding corpus) instead"),
     config: Optional[Path] = typer.Option(None, help="YAML file with CollectConfig fields; flags override it"),
 ):
     """Record expert demonstrations (successful episodes only), or object-position scenes, into a dataset folder."""
@@ -140,7 +143,7 @@ def collect(
     cfg = resolve_config(CollectConfig, config, level=level, tasks=parse_names(tasks),
                          episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
                          image_size=image_size, followup_observations=followup_observations,
-                         object_scenes=object_scenes)
+                         object_scenes=object_scenes, library_scenes=library_scenes)
     def report_damaged(file: str, why: str) -> None:
         console.print(Text.assemble(("damaged ", "yellow"), f"{file}: {why}; recording it again"), soft_wrap=True)
 
@@ -156,7 +159,7 @@ def collect(
             progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
     for f in failed:
         console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {f.reason}")
-    what = "object scenes" if cfg.object_scenes else "episodes"
+    what = "object scenes" if cfg.kind == "object_scenes" else "episodes"
     console.print(f"{out_dir}: {kept} new {what} kept, {len(failed)} failed"
                   + ("; nothing left to do" if total == 0 else ""), soft_wrap=True)
 

@@ -14,6 +14,7 @@ from ..errors import SceneError, UsageError
 from ..parallel import run_jobs
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
+from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import select_variations
 from ..validation import check_at_least, check_seed, check_selection, parse_level, prepare_output_dir
 from .dataset import Dataset
@@ -34,14 +35,19 @@ class CollectConfig:
     followup_observations: int = 5
     followup_interval_s: float = 0.05
     object_scenes: int = 0  # > 0: record this many object-position scenes per variation instead of demonstrations
+    library_scenes: int = 0  # > 0: record this many object-position scenes of the object library (the grounding corpus)
 
     @property
     def kind(self) -> str:
-        return "object_scenes" if self.object_scenes else "episodes"
+        return "object_scenes" if self.object_scenes or self.library_scenes else "episodes"
 
     @property
     def per_variation(self) -> int:
-        return self.object_scenes or self.episodes_per_variation
+        return self.library_scenes or self.object_scenes or self.episodes_per_variation
+
+    @property
+    def variations(self) -> list[str]:
+        return [LIBRARY_ID] if self.library_scenes else select_variations(self.level, self.tasks)
 
     def __post_init__(self):
         object.__setattr__(self, "tasks", tuple(self.tasks))
@@ -51,8 +57,10 @@ class CollectConfig:
             object.__setattr__(self, "level", parse_level(self.level or "train"))
         check_seed(self.seed)
         for name, low in (("episodes_per_variation", 1), ("workers", 1), ("object_scenes", 0),
-                          ("followup_observations", 0)):
+                          ("library_scenes", 0), ("followup_observations", 0)):
             check_at_least(name, getattr(self, name), low)
+        if self.library_scenes and (self.object_scenes or self.tasks):
+            raise UsageError("library_scenes records the object library's own scenes: it takes no tasks and no object_scenes")
         if not 16 <= self.image_size <= 1024:
             raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
 
@@ -91,7 +99,7 @@ def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:
 
 def plan_jobs(dataset: Dataset, config: CollectConfig) -> list[tuple[str, int]]:
     done = dataset.done(config.kind)
-    return [(v, config.seed + i) for v in select_variations(config.level, config.tasks) for i in range(config.per_variation)
+    return [(v, config.seed + i) for v in config.variations for i in range(config.per_variation)
             if (v, config.seed + i) not in done]
 
 
@@ -100,7 +108,7 @@ def collect(out_dir: Path, config: CollectConfig, on_damaged: Callable[[str, str
     """The number of episodes (or scenes) still to record and an iterator over their outcomes as they
     finish (each is on disk and in the index when yielded). Kept records found damaged are queued again,
     each reported to `on_damaged(file, why)` first."""
-    variations = select_variations(config.level, config.tasks)  # validate names before touching the disk
+    variations = config.variations  # validate names before touching the disk
     prepare_output_dir(out_dir, "dataset folder")
     dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
     for file, why in dataset.drop_damaged(config.kind):

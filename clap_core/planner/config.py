@@ -26,6 +26,7 @@ class PlannerConfig:
     # text loss; a pretrained Qwen keeps its own architecture and writes its coordinates itself
     pointer_head: bool = False
     pointer_weight: float = 1.0  # the pointer loss's weight beside the text loss
+    pointer_offsets: bool = False  # the pointer also regresses each point's offset from its patch centre
     decoding: str = "grammar"  # validation's decoding (clap_core.planner.decoding): grammar | free
     image_size: int = 224  # px per canonical view (a multiple of 28: 14 px patches merged 2 x 2)
     # the data mixture: how many passes over each dataset one epoch makes (1: each sample once)
@@ -75,6 +76,8 @@ class PlannerConfig:
             bad = [lvl for lvl in getattr(self, name) if lvl not in LEVEL_CHOICES]
             if bad or not getattr(self, name):
                 problems.append(f"{name} lists levels among {', '.join(LEVEL_CHOICES)}, got {list(getattr(self, name))}")
+        if self.pointer_offsets and not self.pointer_head:
+            problems.append("pointer_offsets refines the pointer head's readout: it needs pointer_head")
         if self.pointer_head and self.model != "tiny":
             problems.append("pointer_head is for the tiny model only: a pretrained Qwen keeps its own architecture "
                             f"and writes its coordinates itself (model {self.model!r})")

@@ -51,6 +51,9 @@ def _literal(text: str) -> str:
 # and the punctuation before it always a word of its own (so the keys the grammar forces keep their tokens)
 _TEXT = r'"\"" [A-Za-z0-9] [ !#-Z^-~]{0,%d} "\""'
 POINT_START = "[["
+_TEXT_CHARS = frozenset(chr(c) for c in range(0x20, 0x7f)) - set('"\\[]')
+DRAFT_TOKENS = 8  # tokens a prompt-lookup draft proposes (greedy decoding only)
+DRAFT_MATCH = 3  # the longest n-gram it matches
 
 
 def answer_grammar(kind: str, image_size: int, options: PromptOptions) -> str:
@@ -97,8 +100,10 @@ class Decoder:
     """Answers conversations with `model`; `decoding` "grammar" or "free"."""
 
     def __init__(self, model, encoder: Encoder, image_size: int, options: PromptOptions, decoding: str = "grammar",
-                 max_new_tokens: int = 320, temperature: float = 0.7, top_p: float = 0.9):
+                 max_new_tokens: int = 320, temperature: float = 0.7, top_p: float = 0.9,
+                 draft_tokens: int = DRAFT_TOKENS):
         self.model, self.encoder, self.image_size, self.options = model, encoder, image_size, options
+        self.draft_tokens = draft_tokens
         self.decoding = check_decoding(decoding)
         self.max_new_tokens, self.temperature, self.top_p = max_new_tokens, temperature, top_p
         self._grammars: dict[str, object] = {}
@@ -225,30 +230,47 @@ class Decoder:
             feed(tokenizer(text, add_special_tokens=False)["input_ids"])
 
         text, chosen, closing_point = "", 0, False
+        prompt_ids = inputs["input_ids"][0].tolist()
+        verified = None  # the logits after the last accepted draft token, computed by the verifying forward
         budget = longest_answer(conversation.kind, self.image_size, self.options) + 1
         while chosen < budget:
-            logits = state["out"].logits[0, -1].float()
-            matcher.fill_next_token_bitmask(bitmask)
-            xgrammar.apply_token_bitmask_inplace(logits[None], bitmask.to(logits.device))
-            logits[special_tokens] = float("-inf")
-            if closing_point:  # the pointer's numbers are whole: the value closes next
-                logits[digit_tokens] = float("-inf")
-            token = self._choose(logits, sample)
+            logits = (state["out"].logits[0, -1] if verified is None else verified).float()
+            verified = None
+            token = self._masked_choice(logits, matcher, bitmask, special_tokens, digit_tokens if closing_point else None,
+                                        sample)
             chosen, closing_point = chosen + 1, False
             if not matcher.accept_token(token):
                 raise RuntimeError(f"the grammar refused its own token {token}")  # xgrammar's contract
             if matcher.is_terminated():
                 break
             text += tokenizer.decode([token])
-            forced = matcher.find_jump_forward_string()
-            if forced and self._ends_a_word(matcher, forced, bitmask):
-                matcher.accept_string(forced)
-                text += forced
-            else:
-                forced = ""
+            forced = self._jump_forward(matcher, bitmask)
+            text += forced
             if not forced and not (points and text.endswith(POINT_START)):
-                feed(state["fed"] + [token])
-                continue
+                draft = [] if sample else self._draft(prompt_ids + state["fed"] + [token])
+                feed(state["fed"] + [token] + draft)
+                if not draft:
+                    continue
+                # greedy verification: a draft token stays while it is what the model would have chosen
+                rows, accepted = state["out"].logits[0, -len(draft) - 1:], 0
+                for d in draft[:budget - chosen]:
+                    if self._masked_choice(rows[accepted].float(), matcher, bitmask, special_tokens, None, False) != d:
+                        break
+                    matcher.accept_token(d)
+                    chosen, accepted, text = chosen + 1, accepted + 1, text + tokenizer.decode([d])
+                    forced = self._jump_forward(matcher, bitmask)
+                    if forced or matcher.is_terminated():
+                        break
+                unused = len(draft) - accepted
+                if unused:
+                    cache.crop(-unused)
+                    state["fed"] = state["fed"][:-unused]
+                if matcher.is_terminated():
+                    break
+                if not forced:
+                    verified = rows[accepted]
+                    continue
+                text += forced
             feed_text()
             if points and text.endswith(POINT_START):
                 pixels = self.model.read_point(state["out"].hidden_states[-1][0, -1], grids)
@@ -258,6 +280,55 @@ class Decoder:
                 feed_text()
                 closing_point = True
         return Answer(text, text, chosen, state["forwards"])
+
+    def _masked_choice(self, logits, matcher, bitmask, special_tokens, banned, sample: bool) -> int:
+        """The next token under the grammar's mask (special tokens and `banned` ones masked too)."""
+        import xgrammar
+
+        matcher.fill_next_token_bitmask(bitmask)
+        xgrammar.apply_token_bitmask_inplace(logits[None], bitmask.to(logits.device))
+        logits[special_tokens] = float("-inf")
+        if banned is not None:
+            logits[banned] = float("-inf")
+        return self._choose(logits, sample)
+
+    def _jump_forward(self, matcher, bitmask) -> str:
+        """The text the grammar forces next, accepted, when the answer's tokenization stays the tokenizer's own
+        after it (else "": the model writes it token by token)."""
+        forced = matcher.find_jump_forward_string()
+        if forced and self._ends_a_word(matcher, forced, bitmask):
+            matcher.accept_string(forced)
+            return forced
+        return ""
+
+    def _draft(self, context: list[int]) -> list[int]:
+        """Prompt lookup: the tokens that followed the latest earlier occurrence of the context's last
+        DRAFT_MATCH (down to one) tokens - a step instruction or an object name copied from the prompt's task
+        and plan - up to DRAFT_TOKENS of them, stopping before any token that is not free text."""
+        if self.draft_tokens == 0:
+            return []
+        classes, _, special = self._token_classes()
+        ids = torch.tensor(context)
+        for n in range(min(DRAFT_MATCH, len(context) - 1), 0, -1):
+            windows = ids.unfold(0, n, 1)[:-1]  # every earlier n-gram (the last one is the context's own end)
+            hits = torch.nonzero((windows == ids[-n:]).all(1)).flatten()
+            if len(hits):
+                start = int(hits[-1]) + n
+                draft = []
+                for t in context[start:start + self.draft_tokens]:
+                    if t >= len(classes) or special[t] or not self._is_text_token(t):
+                        break
+                    draft.append(t)
+                return draft
+        return []
+
+    def _is_text_token(self, token: int) -> bool:
+        """Whether a token's characters may all stand inside a text string of the answer."""
+        if not hasattr(self, "_text_tokens"):
+            tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
+            pieces = [tokenizer.decode([i]) if i < len(tokenizer) else "" for i in range(vocab)]
+            self._text_tokens = [bool(p) and all(c in _TEXT_CHARS for c in p) for p in pieces]
+        return self._text_tokens[token]
 
 
 def _char_class(char: str) -> str:

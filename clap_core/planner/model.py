@@ -112,9 +112,11 @@ def tiny_processor(image_size: int):
     return make_processor(train_tiny_tokenizer(), image_size)
 
 
-def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = False, pointer_weight: float = 1.0):
+def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = False, pointer_weight: float = 1.0,
+               pointer_offsets: bool = False):
     """The tiny model for `processor`'s vocabulary and view size, randomly initialised from `seed`; with
-    `pointer`, wrapped with the pointer head (clap_core.planner.pointer)."""
+    `pointer`, wrapped with the pointer head (clap_core.planner.pointer), with its offset refinement if
+    `pointer_offsets`."""
     from transformers import Qwen2_5_VLForConditionalGeneration
 
     from .pointer import GroundedPlanner
@@ -124,7 +126,7 @@ def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = 
         torch.manual_seed(seed)
         model = Qwen2_5_VLForConditionalGeneration(config)
         if pointer:
-            model = GroundedPlanner(model, pointer_weight=pointer_weight)
+            model = GroundedPlanner(model, pointer_weight=pointer_weight, offsets=pointer_offsets)
     model.generation_config.pad_token_id = config.pad_token_id
     model.generation_config.eos_token_id = config.eos_token_id
     return model

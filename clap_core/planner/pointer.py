@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import NamedTuple
 
 import torch
 from safetensors.torch import load_file, save_file
@@ -34,6 +35,7 @@ HEAD_FILE = "pointer_head.safetensors"
 HEAD_CONFIG = "pointer_head.json"
 DIM = 64
 SIGMA_PATCHES = 0.75
+OFFSET_PATCHES = 1.5  # the farthest an offset reaches from its patch centre
 # a point value of an answer: three [u, v] integer pairs
 POINT_VALUE = re.compile(r"\[\[(\d+),(\d+)\],\[(\d+),(\d+)\],\[(\d+),(\d+)\]\]")
 
@@ -82,21 +84,41 @@ def patch_grids(vision_hidden: torch.Tensor, grid_thw: torch.Tensor, merge: int)
     return x.permute(0, 5, 1, 3, 2, 4).reshape(n, dim, h, w)
 
 
+class PointScores(NamedTuple):
+    """A pointer's output for Q queries over one view grid of h x w patches: logits (Q, 3, h * w) and, with the
+    offset refinement, offsets (Q, 3, h * w, 2): pixels from each patch's centre to where the point lies."""
+    logits: torch.Tensor
+    offsets: torch.Tensor | None = None
+
+    def float(self) -> "PointScores":
+        return PointScores(self.logits.float(), None if self.offsets is None else self.offsets.float())
+
+
 class PointerHead(torch.nn.Module):
-    def __init__(self, text_dim: int, vision_dim: int, patch_size: int, dim: int = DIM):
+    """offsets: also regress, per patch, where the point lies relative to the patch centre (up to
+    OFFSET_PATCHES patches away), so that the readout is not bound to the patch grid."""
+
+    def __init__(self, text_dim: int, vision_dim: int, patch_size: int, dim: int = DIM, offsets: bool = False):
         super().__init__()
         self.patch_size, self.dim = patch_size, dim
         self.key_norm = torch.nn.LayerNorm(vision_dim)
         self.key = torch.nn.Conv2d(vision_dim, dim, kernel_size=3, padding=1)
         self.query = torch.nn.Linear(text_dim, N_VIEWS * dim)
+        self.offset = torch.nn.Linear(dim, 2) if offsets else None
 
-    def logits(self, queries: torch.Tensor, grids: torch.Tensor, first_image: torch.Tensor) -> torch.Tensor:
+    def score(self, queries: torch.Tensor, grids: torch.Tensor, first_image: torch.Tensor) -> PointScores:
         """queries (Q, text_dim); grids (images, vision_dim, h, w); first_image (Q,): the index of each query's
-        top view (its side and front views follow) -> (Q, 3, h * w) scores over each view's patches."""
+        top view (its side and front views follow) -> scores over each view's patches."""
         keys = self.key(self.key_norm(grids.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)).flatten(2)  # (images, dim, hw)
         views = first_image[:, None] + torch.arange(N_VIEWS, device=first_image.device)
         q = self.query(queries).reshape(len(queries), N_VIEWS, 1, self.dim)
-        return (q @ keys[views]).squeeze(2) / self.dim ** 0.5
+        view_keys = keys[views]  # (Q, 3, dim, hw)
+        logits = (q @ view_keys).squeeze(2) / self.dim ** 0.5
+        if self.offset is None:
+            return PointScores(logits)
+        # the query's match with each patch's key says which part of the object the patch shows
+        offsets = torch.tanh(self.offset(q * view_keys.transpose(2, 3))) * (OFFSET_PATCHES * self.patch_size)
+        return PointScores(logits, offsets)
 
     def centres(self, h: int, w: int, like: torch.Tensor) -> torch.Tensor:
         """(h * w, 2) pixel (u, v) of every patch centre (pixel centres at integers)."""
@@ -105,20 +127,31 @@ class PointerHead(torch.nn.Module):
         uv = torch.stack([cols, rows], -1).reshape(-1, 2).to(like.dtype)
         return uv * self.patch_size + (self.patch_size - 1) / 2
 
-    def loss(self, logits: torch.Tensor, targets: torch.Tensor, h: int, w: int) -> torch.Tensor:
-        """Soft cross-entropy against a Gaussian (sigma SIGMA_PATCHES patches) round each target pixel (Q, 3, 2)."""
+    def loss(self, scores: PointScores, targets: torch.Tensor, h: int, w: int) -> torch.Tensor:
+        """Soft cross-entropy against a Gaussian (sigma SIGMA_PATCHES patches) round each target pixel (Q, 3, 2);
+        with offsets, plus the L1 distance (in patches) between each patch's point and the target, over the
+        patches within OFFSET_PATCHES of it (those a readout may start from)."""
+        logits = scores.logits
         centres = self.centres(h, w, logits)
-        d2 = ((centres[None, None] - targets[:, :, None].to(logits.dtype)) ** 2).sum(-1)
-        target = torch.softmax(-d2 / (2 * (SIGMA_PATCHES * self.patch_size) ** 2), dim=-1)
-        return -(target * torch.log_softmax(logits, dim=-1)).sum(-1).mean()
+        offset = targets[:, :, None].to(logits.dtype) - centres[None, None]  # (Q, 3, hw, 2)
+        target = torch.softmax(-(offset ** 2).sum(-1) / (2 * (SIGMA_PATCHES * self.patch_size) ** 2), dim=-1)
+        loss = -(target * torch.log_softmax(logits, dim=-1)).sum(-1).mean()
+        if scores.offsets is None:
+            return loss
+        near = (offset.abs() <= OFFSET_PATCHES * self.patch_size).all(-1)
+        miss = (scores.offsets - offset).abs().sum(-1) / self.patch_size
+        return loss + (miss * near).sum() / near.sum().clamp(min=1)
 
-    def readout(self, logits: torch.Tensor, h: int, w: int) -> torch.Tensor:
-        """(Q, 3, h * w) -> (Q, 3, 2) pixels: the softmax-weighted centre of the 3 x 3 patches round the best."""
+    def readout(self, scores: PointScores, h: int, w: int) -> torch.Tensor:
+        """-> (Q, 3, 2) pixels: the softmax-weighted mean, over the 3 x 3 patches round the best one, of their
+        centres (moved by their offsets, if any)."""
+        logits = scores.logits
         centres = self.centres(h, w, logits)
         best = centres[logits.argmax(-1)]  # (Q, 3, 2)
         near = ((centres[None, None] - best[:, :, None]).abs() <= self.patch_size * 1.01).all(-1)
         weights = torch.softmax(logits.masked_fill(~near, float("-inf")), dim=-1)
-        return weights @ centres
+        points = centres if scores.offsets is None else centres + scores.offsets
+        return (weights[..., None] * points).sum(-2)
 
 
 class GroundedPlanner(torch.nn.Module):
@@ -127,12 +160,12 @@ class GroundedPlanner(torch.nn.Module):
     top view's image index, pointer_targets (Q, 3, 2); it returns the text loss plus `pointer_weight` times
     the pointer loss, with both parts."""
 
-    def __init__(self, vlm, head: PointerHead | None = None, pointer_weight: float = 1.0):
+    def __init__(self, vlm, head: PointerHead | None = None, pointer_weight: float = 1.0, offsets: bool = False):
         super().__init__()
         visual = vlm.model.visual
         self.vlm = vlm
         self.head = head or PointerHead(vlm.config.text_config.hidden_size, visual.config.hidden_size,
-                                        visual.config.patch_size)
+                                        visual.config.patch_size, offsets=offsets)
         self.pointer_weight = pointer_weight
         self._vision: list[torch.Tensor] = []
         visual.register_forward_hook(lambda module, args, output: self._vision.append(output.last_hidden_state))
@@ -171,10 +204,10 @@ class GroundedPlanner(torch.nn.Module):
         self._check_window(grid)
         return out, patch_grids(vision, grid, self.vlm.model.visual.spatial_merge_size)
 
-    def point_logits(self, rows, tokens, images, **inputs) -> tuple[torch.Tensor, object, tuple[int, int]]:
+    def point_scores(self, rows, tokens, images, **inputs) -> tuple[PointScores, object, tuple[int, int]]:
         out, grids = self._run(inputs)
         queries = out.hidden_states[-1][rows, tokens]
-        return self.head.logits(queries, grids.to(queries.dtype), images), out, tuple(grids.shape[-2:])
+        return self.head.score(queries, grids.to(queries.dtype), images), out, tuple(grids.shape[-2:])
 
     def prefill(self, inputs: dict, **kwargs) -> tuple[object, torch.Tensor]:
         """A prompt's forward for incremental decoding (kwargs: the cache): its output and its views' grids."""
@@ -183,31 +216,31 @@ class GroundedPlanner(torch.nn.Module):
     @torch.no_grad()
     def read_point(self, query: torch.Tensor, grids: torch.Tensor) -> torch.Tensor:
         """(3, 2) pixels for one query (text_dim,) over one conversation's three views' grids."""
-        logits = self.head.logits(query[None], grids.to(query.dtype), torch.zeros(1, dtype=torch.long,
-                                                                                 device=query.device))
-        return self.head.readout(logits.float(), *grids.shape[-2:])[0]
+        scores = self.head.score(query[None], grids.to(query.dtype), torch.zeros(1, dtype=torch.long, device=query.device))
+        return self.head.readout(scores.float(), *grids.shape[-2:])[0]
 
     def forward(self, pointer_rows=None, pointer_tokens=None, pointer_images=None, pointer_targets=None, **inputs):
         if pointer_rows is None or len(pointer_rows) == 0 or "pixel_values" not in inputs:
             out = self.vlm(**inputs)
             zero = out.loss.new_zeros(())
             return {"loss": out.loss, "text_loss": out.loss.detach(), "pointer_loss": zero}
-        logits, out, (h, w) = self.point_logits(pointer_rows, pointer_tokens, pointer_images, **inputs)
-        pointer = self.head.loss(logits, pointer_targets, h, w)
+        scores, out, (h, w) = self.point_scores(pointer_rows, pointer_tokens, pointer_images, **inputs)
+        pointer = self.head.loss(scores, pointer_targets, h, w)
         return {"loss": out.loss + self.pointer_weight * pointer, "text_loss": out.loss.detach(),
                 "pointer_loss": pointer.detach()}
 
     @torch.no_grad()
     def point(self, rows, tokens, images, **inputs) -> torch.Tensor:
         """(Q, 3, 2) pixels read out for the queries."""
-        logits, _, (h, w) = self.point_logits(rows, tokens, images, **inputs)
-        return self.head.readout(logits.float(), h, w)
+        scores, _, (h, w) = self.point_scores(rows, tokens, images, **inputs)
+        return self.head.readout(scores.float(), h, w)
 
     def save_pretrained(self, directory: Path | str) -> None:
         directory = Path(directory)
         self.vlm.save_pretrained(directory)
         save_file({k: v.detach().cpu().contiguous() for k, v in self.head.state_dict().items()}, directory / HEAD_FILE)
-        (directory / HEAD_CONFIG).write_text(json.dumps({"dim": self.head.dim, "pointer_weight": self.pointer_weight}))
+        (directory / HEAD_CONFIG).write_text(json.dumps({"dim": self.head.dim, "pointer_weight": self.pointer_weight,
+                                                         "offsets": self.head.offset is not None}))
 
     @classmethod
     def from_pretrained(cls, directory: Path | str, vlm) -> "GroundedPlanner":
@@ -217,7 +250,7 @@ class GroundedPlanner(torch.nn.Module):
             settings = json.loads((directory / HEAD_CONFIG).read_text())
             visual = vlm.model.visual
             head = PointerHead(vlm.config.text_config.hidden_size, visual.config.hidden_size,
-                               visual.config.patch_size, int(settings["dim"]))
+                               visual.config.patch_size, int(settings["dim"]), bool(settings.get("offsets", False)))
             head.load_state_dict(load_file(directory / HEAD_FILE))
         except (OSError, ValueError, KeyError, RuntimeError) as e:
             raise ClapError(f"cannot load the planner's pointer head from {directory}: {str(e).splitlines()[0]}") from None

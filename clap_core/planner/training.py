@@ -94,7 +94,8 @@ class PlannerJob:
     def build_model(self) -> torch.nn.Module:
         cfg = self.config
         if cfg.model == TINY:
-            model = build_tiny(self.processor, cfg.seed, cfg.image_size, cfg.pointer_head, cfg.pointer_weight)  # all trains
+            model = build_tiny(self.processor, cfg.seed, cfg.image_size, cfg.pointer_head, cfg.pointer_weight,
+                               cfg.pointer_offsets)  # all trains
         else:
             model = add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.train_vision)
         return self._checkpointing(model)

@@ -14,6 +14,7 @@ from ..sim.motion import MotionConfig, MotionPlanner, MotionResult
 from ..sim.robot import Panda
 from ..sim.world import PhysicsConfig, World
 from .base import Task
+from .object_library import LIBRARY_ID, ObjectLibrary
 from .registry import make_task
 
 
@@ -124,5 +125,5 @@ def process_env(variation: str, config: EnvConfig) -> TaskEnv:
     scene, so worker processes keep one client per variation instead of connecting for every episode."""
     key = (variation, config)
     if key not in _process_envs:
-        _process_envs[key] = TaskEnv(variation, config)
+        _process_envs[key] = TaskEnv(ObjectLibrary(0) if variation == LIBRARY_ID else variation, config)
     return _process_envs[key]

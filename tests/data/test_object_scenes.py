@@ -3,6 +3,7 @@ import pytest
 
 from clap_core.data.collect import CollectConfig, collect
 from clap_core.data.dataset import Dataset
+from clap_core.errors import UsageError
 from clap_core.data.object_scenes import record_object_scene
 from clap_core.sim.cameras import CameraConfig
 from clap_core.tasks.env import EnvConfig, TaskEnv
@@ -62,3 +63,25 @@ def test_object_position_samples_point_at_the_objects(tmp_path):
             u, v = (int(round(float(c))) for c in pixel[top])
             red = sample["views_rgb"][top, :, v, u]
             assert red[0] > 0.6 and red[1] < 0.3 and red[2] < 0.3
+
+
+def test_library_scenes_name_every_object_in_any_palette_colour_and_show_no_task(tmp_path):
+    from clap_core.tasks.colors import COLORS, EXTRA_COLORS
+    from clap_core.tasks.object_library import KINDS, LIBRARY_ID
+
+    config = CollectConfig(library_scenes=3, seed=1000, image_size=32)
+    total, outcomes = collect(tmp_path, config)
+    assert total == 3 and all(o.success for o in outcomes)
+    scenes = list(Dataset(tmp_path).object_scenes())
+    assert {s.id for s in scenes} == {LIBRARY_ID} and all(2 <= len(s.objects) <= 5 for s in scenes)
+    patterns = [pattern for _, pattern in KINDS.values()]
+    colours = (*COLORS, *EXTRA_COLORS)
+    for scene in scenes:  # every name is a colour on one of the library's objects, as the tasks call them
+        assert all(any(name == p.format(c) for p in patterns for c in colours) for name in scene.objects)
+        assert all(0.7 < z < 0.9 for _, _, z in scene.objects.values())  # standing on the table
+    assert collect(tmp_path, config)[0] == 0
+
+
+def test_library_scenes_take_no_tasks():
+    with pytest.raises(UsageError, match="library_scenes"):
+        CollectConfig(library_scenes=2, tasks=("push_button+0",))

@@ -51,6 +51,18 @@ def test_grammar_answers_of_an_untrained_model_always_parse(untrained, seed):
         assert answer.forwards < len(untrained.encoder.tokenizer(answer.text)["input_ids"])
 
 
+def test_prompt_lookup_drafts_change_no_greedy_answer_and_save_forwards(untrained):
+    plain = Decoder.for_config(untrained.model, untrained.encoder, untrained.config)
+    plain.draft_tokens = 0
+    saved = 0
+    for conv in _conversations().values():
+        drafted, alone = untrained.decoder.answer(conv), plain.answer(conv)
+        assert drafted.text == alone.text and drafted.tokens == alone.tokens
+        assert drafted.forwards <= alone.forwards
+        saved += alone.forwards - drafted.forwards
+    assert saved > 0  # even an untrained model repeats itself: its own earlier tokens are drafts too
+
+
 def test_the_same_seed_gives_the_same_answer(untrained):
     conv = _conversations()["step"]
     assert untrained.decoder.answer(conv, sample=True, seed=4).text == untrained.decoder.answer(conv, sample=True, seed=4).text

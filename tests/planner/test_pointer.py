@@ -5,8 +5,8 @@ import torch
 
 from clap_core.planner.encoding import Encoder, view_images
 from clap_core.planner.model import build_tiny, load_planner, save_planner
-from clap_core.planner.pointer import (GroundedPlanner, PointerHead, patch_grids, point_values, query_token_indices,
-                                       rewrite_points)
+from clap_core.planner.pointer import (GroundedPlanner, PointerHead, PointScores, patch_grids, point_values,
+                                       query_token_indices, rewrite_points)
 
 from .conftest import IMAGE_SIZE
 
@@ -35,7 +35,7 @@ def test_readout_is_the_peak_patch_centre_refined_by_its_neighbours():
     logits[0, 1, 0] = logits[0, 1, 1] = 10.0  # view 1: two neighbours alike -> their midpoint
     logits[0, 2, 3 * w + 3] = 10.0
     logits[0, 2, 0] = 9.0  # a far second peak is ignored
-    pixels = head.readout(logits, h, w)[0]
+    pixels = head.readout(PointScores(logits), h, w)[0]
     centre = (PATCH - 1) / 2
     assert torch.allclose(pixels[0], torch.tensor([2 * PATCH + centre, PATCH + centre]))
     assert torch.allclose(pixels[1], torch.tensor([PATCH / 2 + centre, centre]))
@@ -49,7 +49,38 @@ def test_the_loss_is_lowest_when_the_scores_peak_at_the_target():
     right, wrong = torch.zeros(1, 3, h * w), torch.zeros(1, 3, h * w)
     right[..., 1 * w + 2] = 2.0  # about as peaked as the target itself
     wrong[..., 3 * w + 0] = 2.0
-    assert head.loss(right, target, h, w) < head.loss(torch.zeros(1, 3, h * w), target, h, w) < head.loss(wrong, target, h, w)
+    flat = torch.zeros(1, 3, h * w)
+    assert (head.loss(PointScores(right), target, h, w) < head.loss(PointScores(flat), target, h, w)
+            < head.loss(PointScores(wrong), target, h, w))
+
+
+def test_offsets_move_the_readout_off_the_patch_grid_and_are_trained_towards_the_target():
+    torch.manual_seed(0)
+    head = PointerHead(text_dim=8, vision_dim=8, patch_size=PATCH, offsets=True)
+    h = w = 4
+    logits = torch.full((1, 3, h * w), -30.0)
+    logits[..., 1 * w + 2] = 10.0  # row 1, column 2 alone
+    offsets = torch.zeros(1, 3, h * w, 2)
+    offsets[..., 1 * w + 2, :] = torch.tensor([3.0, -2.0])
+    centre = torch.tensor([2 * PATCH + (PATCH - 1) / 2, PATCH + (PATCH - 1) / 2])
+    pixels = head.readout(PointScores(logits, offsets), h, w)[0]
+    assert torch.allclose(pixels, (centre + torch.tensor([3.0, -2.0])).expand(3, 2))
+    # a few steps on the loss alone bring the read-out point to a target between patch centres
+    target = (centre + torch.tensor([4.0, 5.0])).expand(1, 3, 2)
+    queries, grids = torch.randn(1, 8), torch.randn(3, 8, h, w)
+    optim = torch.optim.Adam(head.parameters(), lr=0.05)
+    first = torch.zeros(1, dtype=torch.long)
+
+    @torch.no_grad()
+    def error():
+        return float((head.readout(head.score(queries, grids, first), h, w) - target).norm(dim=-1).mean())
+
+    before = error()
+    for _ in range(200):
+        optim.zero_grad()
+        head.loss(head.score(queries, grids, first), target, h, w).backward()
+        optim.step()
+    assert error() < 1.0 < before
 
 
 def test_point_values_are_found_rewritten_and_queried_before_their_first_digit(processor):
@@ -67,7 +98,7 @@ def test_point_values_are_found_rewritten_and_queried_before_their_first_digit(p
 
 
 def test_a_planner_with_a_pointer_saves_and_loads_bit_for_bit(processor, tmp_path):
-    model = build_tiny(processor, seed=3, image_size=IMAGE_SIZE, pointer=True)
+    model = build_tiny(processor, seed=3, image_size=IMAGE_SIZE, pointer=True, pointer_offsets=True)
     torch.nn.init.normal_(model.head.query.weight)  # not the initial values a fresh head would have
     save_planner(model, processor, tmp_path)
     reloaded = load_planner(tmp_path, base=None)

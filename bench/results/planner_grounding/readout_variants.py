@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from clap_core.planner import Planner, build_job
+from clap_core.planner.pointer import PointScores
 
 MODEL_INPUTS = ("input_ids", "attention_mask", "mm_token_type_ids", "pixel_values", "image_grid_thw")
 QUERIES = ("pointer_rows", "pointer_tokens", "pointer_images")
@@ -55,7 +56,7 @@ def main() -> None:
     planner = Planner.from_pretrained(args.run, device="cpu")
     job = build_job(args.data, dataclasses.replace(planner.config, val_samples=args.samples), args.val)
     model, head = planner.model, planner.model.head
-    readouts = {"3x3 (the head's)": lambda lg, h, w: head.readout(lg, h, w),
+    readouts = {"3x3 (the head's)": lambda lg, h, w: head.readout(PointScores(lg), h, w),
                 "3x3, temperature 0.5": lambda lg, h, w: windowed(head, lg, h, w, 1, 0.5),
                 "3x3, temperature 2": lambda lg, h, w: windowed(head, lg, h, w, 1, 2.0),
                 "5x5": lambda lg, h, w: windowed(head, lg, h, w, 2),
@@ -67,7 +68,8 @@ def main() -> None:
         convs = samples[i:i + 8]
         batch = job.collate(convs)
         with torch.no_grad():
-            logits, _, (h, w) = model.point_logits(*(batch[k] for k in QUERIES), **{k: batch[k] for k in MODEL_INPUTS})
+            scores, _, (h, w) = model.point_scores(*(batch[k] for k in QUERIES), **{k: batch[k] for k in MODEL_INPUTS})
+        logits = scores.logits
         rows = batch["pointer_rows"].tolist()
         # a step answer's last point value is its keypoint; every other one is an object's
         kinds = ["keypoint" if convs[r].kind == "step" and (j + 1 == len(rows) or rows[j + 1] != r) else "object"
