@@ -1,6 +1,8 @@
 """A trained planner under each decoding: the validation metrics on N held-out samples of each kind (parse
 rate, plan and step exact match, keypoint and object errors beside the mean-keypoint baseline), the seconds
 and model forward passes a planner step costs, and, for scale, rendering the observation the step reads.
+Grammar decoding is timed with and without its prompt-lookup drafts (greedy answers are the same either
+way: tests/planner/test_decoding.py), so its validation is run once.
 
     python bench/bench_planner_decoding.py RUN DATA VAL [--samples 200] [--threads 1] [--out FILE.txt]
 
@@ -45,7 +47,7 @@ from rich.table import Table  # noqa: E402
 from clap_core.data.trajectories import TrajectoryConfig, TrajectoryDataset  # noqa: E402
 from clap_core.geometry import Views  # noqa: E402
 from clap_core.planner import Planner, build_job  # noqa: E402
-from clap_core.planner.decoding import DECODINGS  # noqa: E402
+from clap_core.planner.decoding import DRAFT_TOKENS  # noqa: E402
 from clap_core.sim.cameras import CameraConfig  # noqa: E402
 from clap_core.tasks.env import EnvConfig, TaskEnv  # noqa: E402
 
@@ -99,26 +101,34 @@ def observation_seconds(repeat: int = 5) -> float:
     return seconds
 
 
+# column -> (decoding, prompt-lookup draft tokens, whether to run the validation)
+VARIANTS = {"grammar": ("grammar", DRAFT_TOKENS, True), "grammar, no drafts": ("grammar", 0, False),
+            "free": ("free", DRAFT_TOKENS, True)}
+
+
 def main() -> None:
     console = Console(record=True, width=120)
     rows = {}
-    for decoding in DECODINGS:
+    for column, (decoding, drafts, validate) in VARIANTS.items():
         planner = Planner.from_pretrained(ARGS.run, device="cpu", decoding=decoding)
-        metrics, per_answer = validation(planner, decoding)
+        planner.decoder.draft_tokens = drafts
+        if validate:
+            metrics, per_answer = validation(planner, decoding)
+            rows[column] = metrics | {"seconds per answer (validation)": per_answer}
         seconds, tokens, forwards = step_timing(planner)
-        rows[decoding] = metrics | {"seconds per answer (validation)": per_answer, "seconds per planner step": seconds,
-                                    "chosen tokens per step": tokens, "model forwards per step": forwards}
+        rows[column] = rows.get(column, {}) | {"seconds per planner step": seconds, "chosen tokens per step": tokens,
+                                               "model forwards per step": forwards}
     render = observation_seconds()
     note = f"{ARGS.threads} thread(s); load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
     table = Table(title=f"planner decoding: {ARGS.run} on {ARGS.val} ({note})")
     table.add_column("measure")
-    for decoding in DECODINGS:
-        table.add_column(decoding, justify="right")
+    for column in VARIANTS:
+        table.add_column(column, justify="right")
     names = [m for m in METRICS if any(m in r for r in rows.values())] + [
         "seconds per answer (validation)", "seconds per planner step", "chosen tokens per step", "model forwards per step"]
     for name in names:
-        table.add_row(name, *(f"{rows[d][name]:.3f}" if name in rows[d] else "-" for d in DECODINGS))
-    table.add_row(f"seconds to render an observation (4 cameras, {ARGS.camera_size} px)", f"{render:.3f}", "")
+        table.add_row(name, *(f"{rows[c][name]:.3f}" if name in rows[c] else "-" for c in VARIANTS))
+    table.add_row(f"seconds to render an observation (4 cameras, {ARGS.camera_size} px)", f"{render:.3f}", "", "")
     console.print(table)
     per_object = sorted(k for k in rows["grammar"] if k.startswith("object_cm/"))
     if per_object:

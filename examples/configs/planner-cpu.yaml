@@ -1,5 +1,6 @@
 # The tiny planner (Qwen2.5-VL's architecture at toy size, random weights, every weight trained) with the
-# pointer head that reads its pixels out of the views (clap_core/planner/pointer.py), on 2 CPU cores in about
+# pointer head that reads its pixels out of the views (clap_core/planner/pointer.py), refined by per-patch
+# offsets, on 2 CPU cores in about
 # an hour. 112 px views (16 image tokens a view: about 3x the samples/s of 224 px), a quarter of the
 # language-plan passes (plans are learnt early); the measurements behind it are in
 # bench/results/planner_grounding/README.md.
@@ -7,6 +8,7 @@ model: tiny
 image_size: 112
 pointer_head: true
 pointer_weight: 1.0
+pointer_offsets: true
 language_plan_weight: 0.25
 val_samples: 48
 optim:
