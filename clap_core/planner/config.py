@@ -42,6 +42,9 @@ class PlannerConfig:
     # which levels' variations the language plans and the object scenes cover (recorded with every run)
     plan_levels: tuple[str, ...] = ("train",)
     object_levels: tuple[str, ...] = ("train",)
+    # the object library's scenes (`clap collect --library-scenes`), part of no level, join the object-position
+    # data when the data folder holds them: the grounding corpus that stands in for a VLM's pretraining
+    object_library: bool = True
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
     followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
     augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)

@@ -25,6 +25,7 @@ from ..data.split import split_episode_files
 from ..data.trajectories import TrajectoryConfig, TrajectoryDataset
 from ..errors import UsageError
 from ..geometry import AugmentConfig, ViewGeometry, point_from_pixels, project
+from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import level_variations
 from ..config import config_dict
 from . import prompts
@@ -56,7 +57,7 @@ class PlannerJob:
             wanted = self._object_variations()
             if not any(r["id"] in wanted for r in rows):
                 raise UsageError(f"{self.data_dir} holds no object scene of the levels {', '.join(config.object_levels)} "
-                                 "(object_levels); collect some or pass --no-object-positions")
+                                 "(object_levels) or of the object library; collect some or pass --no-object-positions")
         if self.val_data_dir is not None:
             Dataset.open(self.val_data_dir, "episodes")
             self.files = {kind: (None, None) for kind in ("episodes", "object_scenes")}
@@ -126,7 +127,8 @@ class PlannerJob:
         return TrajectoryDataset(root, traj, cache=cache, files=files)
 
     def _object_variations(self) -> set[str]:
-        return {v for level in self.config.object_levels for v in level_variations(level)}
+        levels = {v for level in self.config.object_levels for v in level_variations(level)}
+        return levels | {LIBRARY_ID} if self.config.object_library else levels
 
     def _object_scenes(self, root: Path, files) -> ObjectPositionDataset:
         wanted = self._object_variations()

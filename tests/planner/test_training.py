@@ -117,3 +117,22 @@ def test_presets_and_flags_resolve():
     assert paper.optim.epochs == 0.5 and paper.optim.steps is None
     one_round = resolve_planner_config("cpu", no_reason_plan=True, no_language_plans=True)
     assert dataclasses.asdict(one_round)["reason_plan"] is False
+
+
+def test_the_object_library_joins_the_object_positions_and_the_recorded_vocabulary(data_dir, tmp_path):
+    import shutil
+
+    from clap_core.data.collect import CollectConfig, collect
+    from clap_core.tasks.object_library import LIBRARY_ID
+
+    data = tmp_path / "data"
+    shutil.copytree(data_dir, data)
+    list(collect(data, CollectConfig(library_scenes=2, seed=5000, image_size=64))[1])
+    config = _config(object_positions=True, val_fraction=0.0)  # every scene trains
+    with_library, without = build_job(data, config), build_job(data, dataclasses.replace(config, object_library=False))
+    assert with_library.train_dataset().counts()["object_positions"] == without.train_dataset().counts()["object_positions"] + 2
+    vocabulary = with_library.grounding_vocabulary()
+    assert LIBRARY_ID in vocabulary["variations"] and LIBRARY_ID not in without.grounding_vocabulary()["variations"]
+    library_names = {n for s in with_library.train_dataset().sources["object_positions"][0].scenes.scenes
+                     if s.id == LIBRARY_ID for n in s.objects}
+    assert library_names and library_names <= set(vocabulary["objects"])
