@@ -14,7 +14,7 @@ from .levels import LEVELS
 _TASKS: dict[str, type[Task]] = {}
 _loaded = False
 # Modules of this package that hold the task API and its machinery, not task families.
-_INFRASTRUCTURE = {"base", "colors", "env", "levels", "registry", "scene", "skills"}
+_INFRASTRUCTURE = {"base", "colors", "env", "gym_env", "levels", "registry", "scene", "skills"}
 
 
 def register(cls: type[Task]) -> type[Task]:

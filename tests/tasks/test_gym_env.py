@@ -1,0 +1,79 @@
+"""The gymnasium API over TaskEnv: every variation registered, gymnasium's own checker, and the episode's end."""
+
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from clap_core.tasks.env import EnvConfig, TaskEnv
+from clap_core.sim.cameras import CameraConfig
+from clap_core.tasks.gym_env import ClapGymEnv, gym_id
+from clap_core.tasks.registry import all_variations
+
+SIZE = 32  # check_env resets 13 times and renders 17 observations: small images
+
+
+def test_every_variation_is_registered():
+    ids = {spec_id for spec_id in gymnasium.registry if spec_id.startswith("clap/")}
+    assert ids == {gym_id(v) for v in all_variations()} and len(ids) == 92
+    env = gymnasium.make("clap/open_drawer-0", image_size=SIZE)
+    assert env.unwrapped.task_env.task.id == "open_drawer+0"
+    assert env.observation_space["rgb"].shape == (4, SIZE, SIZE, 3)
+    env.close()
+
+
+@pytest.mark.parametrize("variation", [
+    "push_button+0",  # L1
+    pytest.param("push_button+13", marks=pytest.mark.slow),  # L2
+    pytest.param("close_drawer+0", marks=pytest.mark.slow),  # L3
+    pytest.param("push_buttons4+1", marks=pytest.mark.slow),  # L4
+])
+def test_passes_gymnasiums_env_checker(variation):
+    env = gymnasium.make(gym_id(variation), image_size=SIZE, view_size=SIZE if variation == "push_button+0" else None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    env.close()
+    # metres in the scene cube, as every policy of the project writes them, rather than a normalised box
+    unexpected = [str(w.message) for w in caught if "normalized space" not in str(w.message)]
+    assert unexpected == []
+
+
+def test_scene_seeds_and_the_expert_reach_success():
+    env = ClapGymEnv("open_drawer+0", image_size=SIZE, view_size=SIZE)
+    observation, info = env.reset(seed=200_000)
+    reference = TaskEnv("open_drawer+0", EnvConfig(cameras=CameraConfig(SIZE)))
+    reference.reset(200_000)
+    assert info["instruction"] == reference.instruction and info["scene_seed"] == 200_000
+    np.testing.assert_array_equal(observation["rgb"][0], reference.observe().frames["front"].rgb)
+    reference.close()
+    assert info["plan"] == env.task_env.task.plan().to_json() and not info["success"]
+    assert observation["views_rgb"].shape == (3, SIZE, SIZE, 3) and observation["views_rgb"].any()
+    outcomes = []
+    for keyframe in env.task_env.task.expert(env.task_env):
+        observation, reward, terminated, truncated, info = env.step(ClapGymEnv.from_action(keyframe.action))
+        outcomes.append((reward, terminated, truncated, info["motion"]["ok"]))
+        if terminated:
+            break
+    assert outcomes[-1] == (1.0, True, False, True) and info["success"]
+    assert all(o == (0.0, False, False, True) for o in outcomes[:-1])
+    env.close()
+
+
+def test_truncated_at_the_step_limit_and_motion_failures_end_the_episode():
+    env = ClapGymEnv("push_button+0", image_size=SIZE, max_steps=1)
+    observation, _ = env.reset(seed=0)
+    # staying where it is: a motion that succeeds, the task does not
+    stay = {"position": observation["gripper_pose"][:3], "quaternion": observation["gripper_pose"][3:],
+            "gripper_open": 1, "ignore_collisions": 0}
+    _, reward, terminated, truncated, info = env.step(stay)
+    assert (reward, terminated, truncated, info["motion"]["ok"], info["steps"]) == (0.0, False, True, True, 1)
+    env.reset(seed=0)
+    # far below the table (inside the scene cube's corner): no plan reaches it
+    unreachable = dict(stay, position=np.array([0.7, 0.5, 0.6], dtype=np.float32))
+    _, reward, terminated, truncated, info = env.step(unreachable)
+    assert (reward, terminated, truncated, info["motion"]["ok"]) == (0.0, True, False, False)
+    assert info["motion"]["reason"]
+    env.close()
