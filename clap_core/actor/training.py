@@ -24,6 +24,7 @@ from ..data.dataset import Dataset
 from ..data.split import split_episode_files
 from ..data.trajectories import TrajectoryDataset, collate_trajectories
 from ..errors import UsageError
+from ..provenance import recorded_path
 from ..geometry import CropZoom, lift_heatmaps
 from ..config import config_dict
 from ..training import resolve_job_config
@@ -118,8 +119,7 @@ class ActorJob:
     def config_dict(self) -> dict:
         plain = config_dict(self.config)
         plain.pop("optim")  # the loop records it beside the job's config
-        return plain | {"data_dir": str(self.data_dir),
-                        "val_data_dir": str(self.val_data_dir) if self.val_data_dir else None}
+        return plain | {"data_dir": recorded_path(self.data_dir), "val_data_dir": recorded_path(self.val_data_dir)}
 
     def build_model(self) -> torch.nn.Module:
         return self.model_class(self.config)

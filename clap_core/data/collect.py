@@ -12,6 +12,7 @@ from typing import Callable, Iterator
 from ..config import config_dict
 from ..errors import SceneError, UsageError
 from ..parallel import run_jobs
+from ..provenance import provenance
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import select_variations
@@ -102,7 +103,8 @@ def collect(out_dir: Path, config: CollectConfig, on_damaged: Callable[[str, str
     each reported to `on_damaged(file, why)` first."""
     variations = select_variations(config.level, config.tasks)  # validate names before touching the disk
     prepare_output_dir(out_dir, "dataset folder")
-    dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
+    dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations,
+                                                                      "provenance": provenance()})
     for file, why in dataset.drop_damaged(config.kind):
         if on_damaged is not None:
             on_damaged(file, why)

@@ -15,12 +15,13 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 from ..config import config_dict
+from ..provenance import provenance, recorded_path
 from ..errors import UsageError
 from ..files import append_jsonl, read_jsonl
 from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
-from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy
+from ..policy.registry import ORACLE, POLICIES, check_policy_options, describe_policy, make_policy
 from ..sim.cameras import CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import level_of, select_variations
@@ -63,9 +64,10 @@ class EvalConfig:
             check_at_least(name, getattr(self, name), low)
         if not 16 <= self.image_size <= 1024:
             raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
-        for name in ("planner", "actor", "checkpoint"):
-            if getattr(self, name) is not None:
-                object.__setattr__(self, name, str(getattr(self, name)))
+        for name in ("planner", "actor", "checkpoint"):  # run folders recorded relative under the working directory
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, str(value) if str(value) == ORACLE else recorded_path(value))
         check_policy_options(self.policy, self.policy_options())
         if self.device not in ("cpu", "cuda"):
             raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
@@ -124,7 +126,8 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
     saved = out_dir / CONFIG
     # what the policy was trained on (data, language-plan levels) is recorded with the results
     resolved = config_dict(config) | {"variations": variations,
-                                      "policy_runs": describe_policy(config.policy, config.policy_options())}
+                                      "policy_runs": describe_policy(config.policy, config.policy_options()),
+                                      "provenance": provenance()}
     if saved.exists():
         previous = json.loads(saved.read_text())
         if {k: previous.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:

@@ -27,6 +27,7 @@ from ..errors import UsageError
 from ..geometry import AugmentConfig, ViewGeometry, point_from_pixels, project
 from ..tasks.registry import level_variations
 from ..config import config_dict
+from ..provenance import recorded_path
 from . import prompts
 from .config import PlannerConfig
 from .encoding import Encoder
@@ -72,8 +73,8 @@ class PlannerJob:
     def config_dict(self) -> dict:
         planner = config_dict(self.config)
         del planner["optim"]  # the loop records it beside the job
-        return {"planner": planner, "data_dir": str(self.data_dir),
-                "val_data_dir": None if self.val_data_dir is None else str(self.val_data_dir),
+        return {"planner": planner, "data_dir": recorded_path(self.data_dir),
+                "val_data_dir": recorded_path(self.val_data_dir),
                 "grounding_vocabulary": self.grounding_vocabulary()}
 
     def grounding_vocabulary(self) -> dict[str, list[str]]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..errors import UsageError
+from ..provenance import recorded_path
 from ..training import read_config
 from .base import Policy
 
@@ -46,7 +47,7 @@ def describe_policy(name: str, options: dict) -> dict:
         run = read_config(value)
         job = run.get("job", {})
         planner = job.get("planner", {})
-        described[key] = {"run": str(value), "kind": run.get("kind"), "data_dir": job.get("data_dir"),
+        described[key] = {"run": recorded_path(value), "kind": run.get("kind"), "data_dir": job.get("data_dir"),
                           "val_data_dir": job.get("val_data_dir"),
                           **({"grounding_vocabulary": job["grounding_vocabulary"]} if "grounding_vocabulary" in job else {}),
                           **{k: planner[k] for k in ("model", "plan_levels", "object_levels") if k in planner},

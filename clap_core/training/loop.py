@@ -24,6 +24,7 @@ import torch
 from ..errors import ClapError, UsageError
 from ..config import config_dict
 from ..files import write_json_atomic
+from ..provenance import provenance
 from ..validation import prepare_output_dir
 from . import run_dir as rd
 from .config import OptimConfig
@@ -155,7 +156,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
 
     if accelerator.is_main_process:
         prepare_output_dir(run_dir, "run folder")
-        write_json_atomic(run_dir / rd.CONFIG, config)
+        write_json_atomic(run_dir / rd.CONFIG, config | {rd.PROVENANCE: provenance()})
         if resuming:
             rd.truncate_metrics(run_dir, step)
         elif (run_dir / rd.METRICS).exists():

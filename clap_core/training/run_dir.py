@@ -1,6 +1,7 @@
 """A training run's folder:
 
-    RUN/config.json        kind, the resolved job config and the optimiser config
+    RUN/config.json        kind, the resolved job config and the optimiser config; provenance: the package
+                           version and git commit of the code that last started or resumed the run
     RUN/model/             the latest checkpoint: what the job's save_model wrote (config.json + safetensors, or a
                            peft adapter) and training_state.pt (optimiser, scheduler, RNG, step) beside it
     RUN/metrics.jsonl      one JSON line per logged step and per validation
@@ -23,6 +24,7 @@ from ..files import append_jsonl, read_jsonl
 from ..validation import check_output_dir
 
 CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
+PROVENANCE = "provenance"  # config.json's record of the code that wrote it: no setting, so a resume may differ in it
 _TMP, _OLD = ".model.tmp", ".model.old"
 
 
@@ -75,6 +77,7 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
     has_checkpoint = (run_dir / MODEL).is_dir()
     if (run_dir / CONFIG).is_file():
         previous = read_config(run_dir)
+        previous.pop(PROVENANCE, None)
         diff = _differences(previous, config)
         if diff and has_checkpoint:
             raise UsageError(f"{run_dir} holds a run with another config (differs in {', '.join(diff[:6])}); "

@@ -7,6 +7,7 @@ from clap_core.errors import ClapError
 from clap_core.evaluation.protocol import EvalConfig, evaluate, read_results
 from clap_core.evaluation.summary import summarise, write_summary
 from clap_core.policy.base import Policy
+from clap_core.provenance import provenance
 from clap_core.sim.action import Action
 
 
@@ -82,6 +83,7 @@ def test_cli_evaluate_writes_results_summary_plot_and_videos(tmp_path):
     assert summary["variations"]["push_button+0"]["mean"] == 1.0
     assert imageio.imread(out / "success.png").ndim == 3
     assert len(list((out / "videos").rglob("*.mp4"))) == 1
-    assert json.loads((out / "config.json").read_text())["seeds"] == [200]
+    config = json.loads((out / "config.json").read_text())
+    assert config["seeds"] == [200] and config["provenance"] == provenance()
     bad = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--seeds", "2x"])
     assert bad.exit_code == 2 and "--seeds takes integers" in bad.output  # a usage error

@@ -11,6 +11,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from clap_core.errors import UsageError
+from clap_core.provenance import provenance
 from clap_core.training import OptimConfig, lr_factor, read_metrics, resolve_job_config, train
 from clap_core.training import run_dir as rd
 
@@ -94,7 +95,7 @@ def test_training_lowers_the_loss_and_writes_the_run_folder(tmp_path):
     assert (run / "model" / "model.safetensors").exists() and (run / "model" / rd.STATE).exists()
     assert (run / "curves.png").stat().st_size > 1000
     config = json.loads((run / "config.json").read_text())
-    assert config["kind"] == "line" and config["optim"]["steps"] == 40
+    assert config["kind"] == "line" and config["optim"]["steps"] == 40 and config["provenance"] == provenance()
 
 
 def test_resume_after_a_kill_reproduces_the_uninterrupted_run(tmp_path):
@@ -110,7 +111,11 @@ def test_resume_after_a_kill_reproduces_the_uninterrupted_run(tmp_path):
         train(LineJob(), cut, OPTIM, progress=kill_at_6)
     with pytest.raises(UsageError, match="--resume"):
         train(LineJob(), cut, OPTIM)  # a trained run is never silently overwritten
+    config = json.loads((cut / "config.json").read_text())
+    config["provenance"]["git_commit"] = "0" * 40  # started by other code: resuming is no other config
+    (cut / "config.json").write_text(json.dumps(config))
     train(LineJob(), cut, OPTIM, resume=True)
+    assert json.loads((cut / "config.json").read_text())["provenance"] == provenance()
     def without_timing(rows):
         return [{k: v for k, v in r.items() if k != "samples_per_s"} for r in rows]
 
