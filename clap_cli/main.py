@@ -180,9 +180,13 @@ def rollout(
     fps: int = typer.Option(20, min=1, max=240, help="video frames per simulated second"),
     video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
     image_size: int = typer.Option(256, min=16, max=1024, help="camera resolution the policy sees (as it was trained)"),
+    save_clouds: Optional[Path] = typer.Option(None, help="write each step's fused point cloud and keypoint here as "
+                                                          "PLY files (open3d, MeshLab); a new or empty folder"),
 ):
     """Run one episode, print success and the steps taken, optionally write a video (with a trained CLAP
-    policy: beside the camera, the planner's three views with its keypoint and step instruction)."""
+    policy: beside the camera, the planner's three views with its keypoint and step instruction) and each
+    step's point cloud with its keypoint."""
+    from clap_core.evaluation.clouds import CloudRecorder, check_clouds_dir
     from clap_core.evaluation.episode import run_episode
     from clap_core.planner.decoding import check_decoding
     from clap_core.evaluation.video import VideoRecorder
@@ -197,6 +201,8 @@ def rollout(
         raise UsageError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
     if render is not None:
         check_video_path(render)
+    if save_clouds is not None:
+        check_clouds_dir(save_clouds)
     policy = policy or ("clap" if planner or actor else "rvt2" if checkpoint else "expert")
     if policy not in POLICIES:
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
@@ -210,7 +216,9 @@ def rollout(
     told = task if is_free_text(task) and policy != "expert" else None
     env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
     video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
-    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told)
+    clouds = CloudRecorder(save_clouds, env, chosen) if save_clouds else None
+    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told,
+                         on_act=clouds)
     console.print(f"[bold]{variation}[/] seed {seed}: \"{told or env.instruction}\"")
     for i, step in enumerate(result.step_instructions, 1):
         console.print(f"  {i:2d}. {step}")
@@ -219,6 +227,9 @@ def rollout(
     if video:
         video.write(render)
         console.print(f"video: {render} ({len(video.frames)} frames)")
+    if clouds:
+        console.print(f"clouds: {save_clouds} ({clouds.steps} steps: stepNN_cloud.ply, stepNN_keypoint.ply, "
+                      f"steps.jsonl)", soft_wrap=True)
     env.close()
 
 

@@ -8,7 +8,8 @@ from typing import Callable
 
 from ..errors import SceneError
 from ..policy.base import History, Policy, StepRecord
-from ..tasks.env import TaskEnv
+from ..sim.action import Action
+from ..tasks.env import Observation, TaskEnv
 
 
 @dataclass
@@ -24,10 +25,12 @@ class EpisodeResult:
 
 
 def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
-                after_reset: Callable[[], None] | None = None, instruction: str | None = None) -> EpisodeResult:
+                after_reset: Callable[[], None] | None = None, instruction: str | None = None,
+                on_act: Callable[[Observation, Action, str], None] | None = None) -> EpisodeResult:
     """Reset, then act until the policy says done, the task succeeds, a motion fails or the step limit.
     `after_reset` runs once the scene is built (e.g. to start a video). `instruction`: what the policy is told
-    (default: the scene's own instruction), e.g. a user's free text matched to this variation."""
+    (default: the scene's own instruction), e.g. a user's free text matched to this variation. `on_act(observation,
+    action, step instruction)` runs after each decision, before the action is executed (e.g. to save clouds)."""
     start = time.perf_counter()
     render = policy.renders  # the expert reads the true state; rendering for it is wasted time
     try:
@@ -51,6 +54,8 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
             reason = policy.stop_reason()
             break
         action, step_instruction = decision
+        if on_act is not None:
+            on_act(observation, action, step_instruction)
         result = env.step(action)
         history.steps.append(StepRecord(action, step_instruction, result.ok, result.reason))
         if not result.ok:

@@ -11,14 +11,15 @@ lifting, crop-and-zoom and SE(3) augmentation. Conventions are in `views`' docst
 """
 
 from .augment import AugmentConfig, RigidTransform, random_transform
-from .pointcloud import PointCloud, compact, fuse, fuse_observation, pad_clouds, stack_frames, voxel_downsample
+from .pointcloud import (PointCloud, compact, fuse, fuse_observation, pad_clouds, stack_frames, to_open3d,
+                         voxel_downsample)
 from .projection import lift_heatmaps, lift_heatmaps_reference, point_from_pixels, project
 from .views import CANONICAL_VIEWS, ViewAxes, ViewGeometry, Views, render_views, render_views_reference
 from .zoom import CropZoom
 
 __all__ = [
     "AugmentConfig", "RigidTransform", "random_transform",
-    "PointCloud", "compact", "fuse", "fuse_observation", "pad_clouds", "stack_frames", "voxel_downsample",
+    "PointCloud", "compact", "fuse", "fuse_observation", "pad_clouds", "stack_frames", "to_open3d", "voxel_downsample",
     "lift_heatmaps", "lift_heatmaps_reference", "point_from_pixels", "project",
     "CANONICAL_VIEWS", "ViewAxes", "ViewGeometry", "Views", "render_views", "render_views_reference",
     "CropZoom",

@@ -93,18 +93,23 @@ def pad_clouds(clouds: Sequence[PointCloud]) -> PointCloud:
     return PointCloud(points, colors)
 
 
-def voxel_downsample(cloud: PointCloud, voxel_size: float) -> PointCloud:
-    """One cloud reduced to the mean point and colour (rounded) of each occupied voxel (open3d), NaN
-    points dropped.
+def to_open3d(cloud: PointCloud):
+    """One cloud as an `open3d.geometry.PointCloud` (colours in [0, 1]), NaN points dropped.
 
-    open3d is imported here only: it needs the system's libusb-1.0, and nothing else in the geometry
-    package depends on it."""
+    open3d is imported in the functions that use it only: it needs the system's libusb-1.0, and nothing else
+    in the geometry package depends on it."""
     import open3d as o3d
 
     cloud = compact(cloud)
     o3d_cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud.points.cpu().double().numpy()))
     o3d_cloud.colors = o3d.utility.Vector3dVector(cloud.colors.cpu().double().numpy() / 255)
-    down = o3d_cloud.voxel_down_sample(voxel_size)
+    return o3d_cloud
+
+
+def voxel_downsample(cloud: PointCloud, voxel_size: float) -> PointCloud:
+    """One cloud reduced to the mean point and colour (rounded) of each occupied voxel (open3d), NaN
+    points dropped."""
+    down = to_open3d(cloud).voxel_down_sample(voxel_size)
     device = cloud.points.device
     colors = np.round(np.asarray(down.colors) * 255).astype(np.uint8)
     return PointCloud(torch.as_tensor(np.asarray(down.points), dtype=cloud.points.dtype, device=device),

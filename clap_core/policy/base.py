@@ -5,6 +5,8 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..sim.action import Action
 from ..tasks.env import Observation, TaskEnv
 
@@ -32,6 +34,9 @@ class Policy(ABC):
     #: a policy that can show what it thinks beside video frames defines video_panel(size) -> (size, size, 3)
     #: uint8 image or None; videos of the others are the camera alone
     video_panel = None
+    #: the 3D point (world frame) the last act() aimed at: CLAP's planner keypoint, RVT-2's coarse keypoint;
+    #: None where the policy has no keypoint of its own (the expert: its action's position stands for it)
+    last_keypoint: np.ndarray | None = None
 
     def reset(self, env: TaskEnv) -> None:
         """Called after every env.reset, before the first act."""

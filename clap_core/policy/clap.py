@@ -54,7 +54,7 @@ class ClapPolicy(Policy):
         self._expert = env.task.expert(env) if self.privileged else None
         self._session = None
         self.stats = {"planner_retries": 0, "planner_failures": 0}
-        self.last_step, self.last_views = None, None
+        self.last_step, self.last_views, self.last_keypoint = None, None, None
         self._failure = ""
 
     def act(self, observation: Observation, instruction: str, history: History):
@@ -72,6 +72,7 @@ class ClapPolicy(Policy):
             if planned is None:
                 return None
             step, keypoint = planned.step, np.asarray(planned.keypoint, dtype=np.float32)
+        self.last_keypoint = keypoint
         if self.actor is None:
             action = expert.action.moved_to(keypoint)
         else:
@@ -122,4 +123,5 @@ class Rvt2Policy(Policy):
         cloud = observation_cloud(observation)
         prediction = self.model.predict(cloud.points, cloud.colors, instruction, gripper_pose(observation),
                                         observation.gripper_open)
+        self.last_keypoint = np.asarray(prediction.crop.centre, dtype=np.float32)
         return prediction.action, instruction

@@ -53,6 +53,8 @@ BAD_INVOCATIONS = [
     (["rollout", "--task", "push_button+0", "--render", "{file}/v.mp4"], 2, "not a folder"),
     (["rollout", "--task", "push_button+0", "--render", "{tmp}/v.txt"], 2, "a video file name ends in .mp4"),
     (["rollout", "--task", "push_button+0", "--render", "{tmp}/video"], 2, "a video file name ends in .mp4"),
+    (["rollout", "--task", "push_button+0", "--save-clouds", "{file}"], 2, "exists and is not a folder"),
+    (["rollout", "--task", "push_button+0", "--save-clouds", "{tmp}"], 2, "is not empty"),
     (["collect", "{tmp}/ds", "--tasks", ""], 2, "--tasks names no variation"),
     (["collect", "{tmp}/ds", "--tasks", " , "], 2, "--tasks names no variation"),
     (["evaluate", "--tasks", ""], 2, "--tasks names no variation"),
