@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # CLAP end to end on 2 CPU cores (about three hours): collect a small training set of three tasks (8 training
-# variations) with 200 object-position scenes per variation (what grounds the planner), fine-tune the tiny planner, train the tiny actor and the RVT-2 baseline on the same data, then
+# variations) with 200 object-position scenes per variation and 600 scenes of the object library (what grounds
+# the planner: the library's cups, blocks, buttons and targets in every palette colour, no task), fine-tune the
+# tiny planner, train the tiny actor and the RVT-2 baseline on the same data, then
 # score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
 # planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those 8 L1 variations and the 8 L2
 # variations that give the same tasks new colours.
@@ -12,6 +14,7 @@ set -euo pipefail
 OUT=${OUT:-runs/cpu-recipe}
 EPISODES=${EPISODES:-10}          # demonstrations per training variation (GemBench's paper setting: 20 or 100)
 OBJECT_SCENES=${OBJECT_SCENES:-200}  # per variation, from seed 1000 on: no scene of a test seed (200, 300)
+LIBRARY_SCENES=${LIBRARY_SCENES:-600}  # the object library's scenes, from seed 5000 on (0: the training vocabulary only)
 IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
 WORKERS=${WORKERS:-2}
 # what the measured run used; the three trainings share the 2 cores for about an hour and a half (RVT-2's two
@@ -27,6 +30,9 @@ L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pi
 
 clap collect "$OUT/data" --tasks "$L1" --episodes-per-variation "$EPISODES" --image-size "$IMAGE" --workers "$WORKERS"
 clap collect "$OUT/data" --tasks "$L1" --object-scenes "$OBJECT_SCENES" --seed 1000 --image-size "$IMAGE" --workers "$WORKERS"
+if [ "$LIBRARY_SCENES" -gt 0 ]; then
+  clap collect "$OUT/data" --library-scenes "$LIBRARY_SCENES" --seed 5000 --image-size "$IMAGE" --workers "$WORKERS"
+fi
 # GemBench's validation seed is 100: held-out episodes and object scenes of the same variations
 clap collect "$OUT/val" --tasks "$L1" --episodes-per-variation 5 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
 clap collect "$OUT/val" --tasks "$L1" --object-scenes 25 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"

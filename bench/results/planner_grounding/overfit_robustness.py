@@ -4,6 +4,7 @@ PlannerConfig seed, with and without the pointer's offsets, the worst keypoint p
 keyframes (the test allows 3 px) and whether every step was right.
 
     python bench/results/planner_grounding/overfit_robustness.py [--seeds 0 1 2 3] [--threads 1 2] [--steps 400]
+        [--offsets both|on|off]
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3])
     parser.add_argument("--threads", type=int, nargs="+", default=[1])
     parser.add_argument("--steps", type=int, default=400)
+    parser.add_argument("--offsets", choices=["both", "on", "off"], default="both", help="the pointer's offsets")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "data"
@@ -61,7 +63,7 @@ def main() -> None:
         for threads in args.threads:
             torch.set_num_threads(threads)
             for seed in args.seeds:
-                for offsets in (False, True):
+                for offsets in {"both": (False, True), "on": (True,), "off": (False,)}[args.offsets]:
                     config = PlannerConfig(image_size=IMAGE_SIZE, pointer_head=True, pointer_offsets=offsets,
                                            language_plans=False, object_positions=False, augment=False,
                                            view_cache=False, followups=0, val_fraction=0.25, val_samples=2,
