@@ -60,6 +60,8 @@ def finetune_planner(
     lr: Optional[float] = LR,
     lora_rank: Optional[int] = typer.Option(None, help="LoRA rank (pretrained models)"),
     lora_alpha: Optional[int] = typer.Option(None, help="LoRA alpha (pretrained models)"),
+    vision: Optional[str] = typer.Option(None, help="pretrained models' vision tower: lora (the paper's: adapters on "
+                                                    "its linear layers) | full (every weight) | frozen; merger frozen"),
     no_language_plans: bool = typer.Option(False, "--no-language-plans", help="ablation: without the language-plan data"),
     no_object_positions: bool = typer.Option(False, "--no-object-positions", help="ablation: without the object-position data"),
     no_last_step: bool = typer.Option(False, "--no-last-step", help="ablation: without the previous step as input"),
@@ -76,7 +78,7 @@ def finetune_planner(
     from clap_core.planner.training import build_job
 
     cfg = resolve_planner_config(preset, config, model=model, steps=steps, epochs=epochs, batch_size=batch_size,
-                                 grad_accum=grad_accum, lr=lr, lora_rank=lora_rank, lora_alpha=lora_alpha,
+                                 grad_accum=grad_accum, lr=lr, lora_rank=lora_rank, lora_alpha=lora_alpha, vision=vision,
                                  val_every=val_every, device=device, decoding=decoding, no_language_plans=no_language_plans,
                                  no_object_positions=no_object_positions, no_last_step=no_last_step,
                                  no_reason_plan=no_reason_plan, no_reason_objects=no_reason_objects)
@@ -92,6 +94,9 @@ def train_actor(
     encoders: Optional[str] = typer.Option(None, help="pretrained (SigLIP + DINOv2) | scratch (RVT-2's patchify)"),
     siglip: Optional[str] = typer.Option(None, help="tiny | a Hugging Face id | a local folder"),
     dinov2: Optional[str] = typer.Option(None, help="tiny | a Hugging Face id | a local folder"),
+    actor_inputs: Optional[str] = typer.Option(None, "--actor-inputs", help="ablation of the pretrained encoders' "
+                                               "inputs: rgb | rgbd (+ DINOv2 on depth) | rgbd+pos (+ 3D position "
+                                               "embedding: CLAP's)"),
     baseline: Optional[str] = typer.Option(None, help="rvt2: RVT-2's coarse + fine stages, from scratch, on the task description"),
     steps: Optional[int] = STEPS,
     epochs: Optional[float] = EPOCHS,
@@ -104,7 +109,8 @@ def train_actor(
     """Train the fine-grained action predictor (or, with --baseline rvt2, the RVT-2 baseline)."""
     from clap_core.actor.training import build_job, resolve_actor_config
 
-    cfg = resolve_actor_config(preset, config, encoders=encoders, siglip=siglip, dinov2=dinov2, baseline=baseline,
+    cfg = resolve_actor_config(preset, config, encoders=encoders, siglip=siglip, dinov2=dinov2, inputs=actor_inputs,
+                               baseline=baseline,
                                steps=steps, epochs=epochs, batch_size=batch_size, lr=lr, val_every=val_every,
                                device=device)
     out = out or Path("runs") / ("rvt2" if cfg.baseline == "rvt2" else "actor")

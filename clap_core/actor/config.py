@@ -11,6 +11,9 @@ from ..training import OptimConfig
 from .encoders import TINY
 
 ENCODERS = ("pretrained", "scratch")
+# the pretrained encoders' inputs (the paper's appendix ablation): RGB (SigLIP) only, + depth (DINOv2), + the 3D
+# position embedding of each patch's xyz (CLAP's)
+INPUTS = ("rgb", "rgbd", "rgbd+pos")
 BASELINES = (None, "rvt2")
 
 
@@ -22,6 +25,7 @@ class ActorConfig:
     siglip: str = TINY
     dinov2: str = TINY
     clip: str = TINY
+    inputs: str = "rgbd+pos"  # one of INPUTS, for the pretrained encoders (RVT-2's patchify takes every channel)
     freeze_siglip: bool = False  # SigLIP's vision and text towers
     freeze_dinov2: bool = False
     freeze_clip: bool = False
@@ -57,6 +61,11 @@ class ActorConfig:
         problems = []
         if self.encoders not in ENCODERS:
             problems.append(f"encoders must be one of {', '.join(ENCODERS)}, got {self.encoders!r}")
+        if self.inputs not in INPUTS:
+            problems.append(f"inputs must be one of {', '.join(INPUTS)}, got {self.inputs!r}")
+        elif self.inputs != "rgbd+pos" and self.encoders != "pretrained":
+            problems.append(f"inputs {self.inputs} ablates the pretrained encoders' inputs; the scratch encoders "
+                            "(RVT-2's patchify) take every channel")
         if self.baseline not in BASELINES:
             problems.append(f"baseline must be rvt2 or null, got {self.baseline!r}")
         if self.baseline == "rvt2" and self.encoders != "scratch":

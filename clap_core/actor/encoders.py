@@ -2,7 +2,7 @@
 
 - `PretrainedViewEncoder` (CLAP): SigLIP's vision tower on the RGB views, DINOv2 on the depth views (as three
   channels), their patch features concatenated and projected, plus a 3D position embedding from each patch's
-  xyz. The two have different patch sizes (SigLIP 16, DINOv2 14); each sees its input resized to
+  xyz (the paper's appendix ablates the inputs: RGB only, RGB + depth, + the 3D position embedding). The two have different patch sizes (SigLIP 16, DINOv2 14); each sees its input resized to
   grid x its own patch size (224 px views, grid 14: SigLIP 224 px, DINOv2 196 px), so both give the same
   grid of tokens; position embeddings are interpolated wherever that size differs from the encoder's own.
 - `ScratchViewEncoder` (RVT-2, and CLAP's "without pretrained encoder" ablation): a patchify convolution of
@@ -123,16 +123,18 @@ class PositionEmbedding3D(nn.Module):
 
 
 class PretrainedViewEncoder(nn.Module):
-    """SigLIP vision (RGB) + DINOv2 (depth) + 3D position embedding -> (B, V, G, G, channels)."""
+    """SigLIP vision (RGB) + DINOv2 (depth) + 3D position embedding -> (B, V, G, G, channels); without
+    `dinov2` (the inputs ablation "rgb") no depth tokens, without `position` ("rgb", "rgbd") no 3D embedding."""
 
-    def __init__(self, siglip_vision: nn.Module, dinov2: Dinov2Model, grid: int, channels: int,
-                 geometry: ViewGeometry):
+    def __init__(self, siglip_vision: nn.Module, dinov2: Dinov2Model | None, grid: int, channels: int,
+                 geometry: ViewGeometry, position: bool = True):
         super().__init__()
         self.siglip, self.dinov2, self.grid, self.geometry = siglip_vision, dinov2, grid, geometry
         self.siglip_size = grid * siglip_vision.config.patch_size
-        self.dinov2_size = grid * dinov2.config.patch_size
-        self.project = nn.Linear(siglip_vision.config.hidden_size + dinov2.config.hidden_size, channels)
-        self.position = PositionEmbedding3D(channels)
+        depth_dim = 0 if dinov2 is None else dinov2.config.hidden_size
+        self.dinov2_size = None if dinov2 is None else grid * dinov2.config.patch_size
+        self.project = nn.Linear(siglip_vision.config.hidden_size + depth_dim, channels)
+        self.position = PositionEmbedding3D(channels) if position else None
         self.register_buffer("imagenet_mean", torch.tensor(IMAGENET_MEAN)[:, None, None], persistent=False)
         self.register_buffer("imagenet_std", torch.tensor(IMAGENET_STD)[:, None, None], persistent=False)
 
@@ -143,14 +145,18 @@ class PretrainedViewEncoder(nn.Module):
         pixels = F.interpolate(rgb, size=self.siglip_size, mode="bilinear", antialias=True, align_corners=False) * 2 - 1
         image_tokens = self.siglip(pixel_values=pixels, interpolate_pos_encoding=(
             self.siglip_size != self.siglip.config.image_size)).last_hidden_state  # SigLIP has no class token
-        extent = float((self.geometry.upper - self.geometry.lower).max())
-        depth3 = (depth[:, None] / extent).expand(-1, 3, -1, -1)
-        depth3 = F.interpolate(depth3, size=self.dinov2_size, mode="bilinear", antialias=True, align_corners=False)
-        depth_tokens = self.dinov2(pixel_values=(depth3 - self.imagenet_mean) / self.imagenet_std).last_hidden_state
-        depth_tokens = depth_tokens[:, 1:]  # drop the class token
-        tokens = self.project(torch.cat([image_tokens, depth_tokens], dim=-1))
+        features = [image_tokens]
+        if self.dinov2 is not None:
+            extent = float((self.geometry.upper - self.geometry.lower).max())
+            depth3 = (depth[:, None] / extent).expand(-1, 3, -1, -1)
+            depth3 = F.interpolate(depth3, size=self.dinov2_size, mode="bilinear", antialias=True, align_corners=False)
+            depth_tokens = self.dinov2(pixel_values=(depth3 - self.imagenet_mean) / self.imagenet_std).last_hidden_state
+            features.append(depth_tokens[:, 1:])  # drop the class token
+        tokens = self.project(torch.cat(features, dim=-1))
         tokens = tokens.view(-1, self.grid, self.grid, tokens.shape[-1])
-        tokens = tokens + self.position(normalised_xyz(xyz.flatten(0, 1), self.geometry), mask.flatten(0, 1), self.grid)
+        if self.position is not None:
+            tokens = tokens + self.position(normalised_xyz(xyz.flatten(0, 1), self.geometry), mask.flatten(0, 1),
+                                            self.grid)
         return tokens.view(bsz, nviews, self.grid, self.grid, -1)
 
 

@@ -145,7 +145,8 @@ class _Checkpointed(nn.Module):
         """What result files record about this model: its checkpoint, the data it was trained on (from the
         run folder's config, when it came from one) and the choices that define it."""
         cfg = self.config
-        models = {"siglip": cfg.siglip, "dinov2": cfg.dinov2} if cfg.encoders == "pretrained" else {"clip": cfg.clip}
+        models = {"siglip": cfg.siglip, "dinov2": cfg.dinov2, "inputs": cfg.inputs} if cfg.encoders == "pretrained" \
+            else {"clip": cfg.clip}
         trained_on = {}
         run_config = self.checkpoint.parent / "config.json" if self.checkpoint is not None else None
         if run_config is not None and run_config.is_file():
@@ -196,18 +197,21 @@ class Actor(_Checkpointed):
             siglip_source, dinov2_source = sources.get("siglip", config.siglip), sources.get("dinov2", config.dinov2)
             siglip = load_hf(SiglipModel, siglip_source, weights,
                              lambda: tiny_siglip(config.text_length, config.grid * 16))
-            dinov2 = load_hf(Dinov2Model, dinov2_source, weights, lambda: tiny_dinov2(config.grid * 14))
+            dinov2 = None
+            if config.inputs != "rgb":
+                dinov2 = load_hf(Dinov2Model, dinov2_source, weights, lambda: tiny_dinov2(config.grid * 14))
+                if config.freeze_dinov2:
+                    dinov2.requires_grad_(False)
+                dinov2.embeddings.mask_token.requires_grad_(False)  # the actor masks no patch
+                self.hf_parts["dinov2"] = (dinov2.config, None)
             if config.freeze_siglip:
                 siglip.requires_grad_(False)
-            if config.freeze_dinov2:
-                dinov2.requires_grad_(False)
-            # the actor reads token features: the pooling heads and DINOv2's masking token stay as loaded
+            # the actor reads token features: the pooling heads stay as loaded
             for unused in (siglip.vision_model.head, siglip.text_model.head):
                 unused.requires_grad_(False)
-            dinov2.embeddings.mask_token.requires_grad_(False)
-            self.hf_parts["dinov2"] = (dinov2.config, None)
             self.text = self._text_encoder("siglip", siglip.text_model, siglip_source, siglip.config)
-            encoder = PretrainedViewEncoder(siglip.vision_model, dinov2, config.grid, config.channels, geometry)
+            encoder = PretrainedViewEncoder(siglip.vision_model, dinov2, config.grid, config.channels, geometry,
+                                            position=config.inputs == "rgbd+pos")
         else:
             self.text = self._clip(sources, weights)
             encoder = ScratchViewEncoder(config.grid, config.channels, geometry)

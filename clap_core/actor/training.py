@@ -213,6 +213,7 @@ def build_job(data_dir: Path, config: ActorConfig, val_data_dir: Path | None = N
 
 def resolve_actor_config(preset: str | None = "cpu", config: Path | None = None, *, baseline: str | None = None,
                          encoders: str | None = None, siglip: str | None = None, dinov2: str | None = None,
+                         inputs: str | None = None,
                          steps: int | None = None, epochs: float | None = None, batch_size: int | None = None,
                          lr: float | None = None, val_every: int | None = None,
                          device: str | None = None) -> ActorConfig:
@@ -222,7 +223,7 @@ def resolve_actor_config(preset: str | None = "cpu", config: Path | None = None,
     if baseline not in (None, "rvt2"):
         raise UsageError(f"--baseline is rvt2 or absent, got {baseline!r}")
     kind = "rvt2" if baseline == "rvt2" else "actor"
-    overrides = {"encoders": encoders, "siglip": siglip, "dinov2": dinov2}
+    overrides = {"encoders": encoders, "siglip": siglip, "dinov2": dinov2, "inputs": inputs}
     optim = {"steps": steps, "epochs": epochs, "val_every": val_every, "device": device}
     resolved = resolve_job_config(ActorConfig, kind, preset, config, overrides, optim)
     if batch_size is not None or lr is not None:

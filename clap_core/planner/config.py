@@ -10,6 +10,7 @@ from typing import Any
 from ..errors import UsageError
 from ..training import OptimConfig, resolve_job_config
 from .decoding import DECODINGS
+from .model import VISION_MODES
 from .prompts import PromptOptions
 
 LEVEL_CHOICES = ("train", "l1", "l2", "l3", "l4")
@@ -20,7 +21,9 @@ class PlannerConfig:
     model: str = "tiny"  # "tiny" | a Hugging Face id (Qwen/Qwen2.5-VL-3B-Instruct) | a local folder
     lora_rank: int = 8  # LoRA on the language model: used when starting from pretrained weights
     lora_alpha: int = 32
-    train_vision: bool = True  # LoRA mode: the vision tower is trained (its merger stays frozen)
+    # pretrained models: the vision tower's LoRA adapters (lora, the paper's), the whole tower trained (full) or
+    # frozen; the merger stays frozen (clap_core.planner.model.VISION_MODES says why lora)
+    vision: str = "lora"
     gradient_checkpointing: bool = False  # recompute each layer in the backward pass: far less activation memory
     # the tiny model only: pixels read out of the views by a pointer head (clap_core.planner.pointer) beside the
     # text loss; a pretrained Qwen keeps its own architecture and writes its coordinates itself
@@ -78,6 +81,8 @@ class PlannerConfig:
         if self.pointer_head and self.model != "tiny":
             problems.append("pointer_head is for the tiny model only: a pretrained Qwen keeps its own architecture "
                             f"and writes its coordinates itself (model {self.model!r})")
+        if self.vision not in VISION_MODES:
+            problems.append(f"vision is one of {', '.join(VISION_MODES)}, got {self.vision!r}")
         if self.decoding not in DECODINGS:
             problems.append(f"decoding is one of {', '.join(DECODINGS)}, got {self.decoding!r}")
         if self.language_plans and not self.reason_plan:
@@ -99,7 +104,7 @@ ABLATION_FLAGS = {"no_language_plans": "language_plans", "no_object_positions": 
 def resolve_planner_config(preset: str | None = "cpu", config: Path | None = None, *, model: str | None = None,
                            steps: int | None = None, epochs: float | None = None, batch_size: int | None = None,
                            grad_accum: int | None = None, lr: float | None = None, lora_rank: int | None = None,
-                           lora_alpha: int | None = None, val_every: int | None = None, device: str | None = None,
+                           lora_alpha: int | None = None, vision: str | None = None, val_every: int | None = None, device: str | None = None,
                            decoding: str | None = None, **ablations: bool) -> PlannerConfig:
     """Defaults, then the preset (examples/configs/planner-<preset>.yaml), then `config`, then the flags
     (None: not given). `ablations`: the --no-* flags by their names in ABLATION_FLAGS, True to switch off."""
@@ -108,7 +113,8 @@ def resolve_planner_config(preset: str | None = "cpu", config: Path | None = Non
         raise UsageError(f"unknown planner switch(es) {', '.join(unknown)}; known: {', '.join(ABLATION_FLAGS)}")
     if steps is not None and epochs is not None:
         raise UsageError("give --steps or --epochs, not both")
-    overrides: dict[str, Any] = {"model": model, "lora_rank": lora_rank, "lora_alpha": lora_alpha, "decoding": decoding}
+    overrides: dict[str, Any] = {"model": model, "lora_rank": lora_rank, "lora_alpha": lora_alpha, "vision": vision,
+                                 "decoding": decoding}
     overrides |= {ABLATION_FLAGS[flag]: False for flag, off in ablations.items() if off}
     optim = {"steps": steps, "epochs": epochs, "batch_size": batch_size, "grad_accum": grad_accum, "lr": lr,
              "val_every": val_every, "device": device}

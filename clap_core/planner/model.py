@@ -1,13 +1,14 @@
 """The planner's vision-language model: Qwen2.5-VL with its processor, pretrained (a Hugging Face id or a
 local folder) or tiny (a small configuration of the same class, randomly initialised, with a byte-level
 BPE tokenizer trained here on the project's own text and Qwen's special tokens and chat template), and
-how it is fine-tuned: LoRA on the language model with the vision tower trained and the merger frozen
-(pretrained weights, as the paper), or every weight (the tiny model: LoRA over random weights learns
+how it is fine-tuned: LoRA on the language model's linear layers and, by the vision mode, on the vision
+tower's (`lora`, the paper's), the whole tower trained (`full`) or the tower frozen (`frozen`), the merger
+frozen in every mode (pretrained weights); or every weight (the tiny model: LoRA over random weights learns
 little).
 
 Saved layout (`save_planner`): the processor files, and either the whole model (save_pretrained) or the
-peft adapter (adapter_config.json + adapter_model.safetensors, naming the base model) plus the trained
-vision tower in `vision_tower.safetensors`.
+peft adapter (adapter_config.json + adapter_model.safetensors, naming the base model; the vision tower's
+adapters among them under `lora`) plus, under `full`, the trained vision tower in `vision_tower.safetensors`.
 """
 
 from __future__ import annotations
@@ -44,7 +45,14 @@ QWEN_CHAT_TEMPLATE = (
 TINY_VOCAB = 2048
 VISION_TOWER_FILE = "vision_tower.safetensors"
 # The language model's projections (not the vision blocks', which reuse the MLP names)
-LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
+LLM_LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
+# The vision blocks' linear layers (attention qkv and output, MLP); the merger's and the patch embedding are not
+VISION_LORA_TARGETS = r".*visual\.blocks\.\d+\.(attn\.(qkv|proj)|mlp\.(gate|up|down)_proj)"
+# How a pretrained model's vision tower is fine-tuned (its merger stays frozen in every mode). `lora`, the
+# paper's: Table 6's "Freeze ViT: False, Freeze Aligner: True" are ms-swift's flags, and under ms-swift's LoRA
+# training freeze_vit false puts adapters on the ViT's linear layers (full ViT training under LoRA needs a
+# custom tuner); training the whole 632 M-parameter tower at LoRA's lr 3e-4 risks the pretrained grounding.
+VISION_MODES = ("lora", "full", "frozen")
 
 
 def tiny_corpus() -> list[str]:
@@ -165,23 +173,33 @@ def vision_tower(model) -> torch.nn.Module:
     return base.model.visual
 
 
-def add_lora(model, rank: int, alpha: int, train_vision: bool = True):
-    """The paper's fine-tuning: LoRA adapters on the language model's projections, the vision tower's
-    patch embedding and blocks trained, the merger (and everything else) frozen."""
+def lora_targets(vision: str) -> str:
+    """The regular expression of the module names LoRA adapts under a vision mode."""
+    return f"({LLM_LORA_TARGETS})|({VISION_LORA_TARGETS})" if vision == "lora" else LLM_LORA_TARGETS
+
+
+def add_lora(model, rank: int, alpha: int, vision: str = "lora"):
+    """The paper's fine-tuning: LoRA adapters on the language model's projections and (vision `lora`) the
+    vision blocks' linear layers; `full` trains the vision tower's patch embedding and blocks whole; the
+    merger (and every base weight but those) frozen."""
     from peft import LoraConfig, get_peft_model
 
-    model = get_peft_model(model, LoraConfig(r=rank, lora_alpha=alpha, lora_dropout=0.0, target_modules=LORA_TARGETS))
-    set_vision_trainable(model, train_vision)
+    config = LoraConfig(r=rank, lora_alpha=alpha, lora_dropout=0.0, target_modules=lora_targets(vision))
+    model = get_peft_model(model, config)
+    set_vision_trainable(model, vision)
     return model
 
 
-def set_vision_trainable(model, train_vision: bool) -> None:
+def set_vision_trainable(model, vision: str) -> None:
+    """Under `full`, the vision tower's base weights but the merger's train; otherwise none do (its LoRA
+    adapters, under `lora`, are peft's to train)."""
     for name, p in vision_tower(model).named_parameters():
-        p.requires_grad_(train_vision and not name.startswith("merger."))
+        if "lora_" not in name:
+            p.requires_grad_(vision == "full" and not name.startswith("merger."))
 
 
 def trained_vision_state(model) -> dict[str, torch.Tensor]:
-    """The vision tower's weights that LoRA fine-tuning trains (all but the frozen merger)."""
+    """The vision tower's base weights that `full` fine-tuning trains (all but the frozen merger)."""
     return {name: p.detach().cpu().contiguous() for name, p in vision_tower(model).named_parameters()
             if not name.startswith("merger.")}
 
@@ -190,15 +208,17 @@ def save_planner(model, processor, directory: Path) -> None:
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     model.save_pretrained(directory)
-    if hasattr(model, "peft_config"):
+    if hasattr(model, "peft_config") and any(p.requires_grad for name, p in vision_tower(model).named_parameters()
+                                             if "lora_" not in name):  # vision full
         save_file(trained_vision_state(model), directory / VISION_TOWER_FILE)
     processor.save_pretrained(directory)
 
 
-def load_planner(directory: Path, base: str | None, trainable: bool = False, train_vision: bool = True,
+def load_planner(directory: Path, base: str | None, trainable: bool = False, vision: str = "lora",
                  dtype: torch.dtype = torch.float32):
     """The model `save_planner` wrote. `base`: the pretrained model the adapter was trained on (None: the
-    folder holds a whole model). `trainable`: adapters (and the vision tower) left trainable, for resuming."""
+    folder holds a whole model); its trained vision tower, where the folder has one, is loaded over the
+    base's. `trainable`: adapters (and, under vision `full`, the tower) left trainable, for resuming."""
     from peft import PeftModel
 
     from .pointer import GroundedPlanner, has_pointer
@@ -208,15 +228,18 @@ def load_planner(directory: Path, base: str | None, trainable: bool = False, tra
         model = load_pretrained(str(directory), dtype)
         return GroundedPlanner.from_pretrained(directory, model).to(dtype) if has_pointer(directory) else model
     model = load_pretrained(base, dtype)
-    missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
-    if any(not key.startswith("merger.") for key in missing):
-        raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
+    if (directory / VISION_TOWER_FILE).is_file():
+        missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
+        if any(not key.startswith("merger.") for key in missing):
+            raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
+    elif trainable and vision == "full":
+        raise ClapError(f"{directory} holds no trained vision tower ({VISION_TOWER_FILE}) to resume vision full from")
     model = PeftModel.from_pretrained(model, directory, is_trainable=trainable)
     if trainable:
-        set_vision_trainable(model, train_vision)
+        set_vision_trainable(model, vision)
     return model
 
 
-def lora_target_names(model) -> list[str]:
-    """The module names LoRA adapts (for counting and tests)."""
-    return [name for name, _ in model.named_modules() if re.fullmatch(LORA_TARGETS, name)]
+def lora_target_names(model, vision: str = "lora") -> list[str]:
+    """The module names LoRA adapts under a vision mode (for counting and tests)."""
+    return [name for name, _ in model.named_modules() if re.fullmatch(lora_targets(vision), name)]

@@ -96,7 +96,7 @@ class PlannerJob:
         if cfg.model == TINY:
             model = build_tiny(self.processor, cfg.seed, cfg.image_size, cfg.pointer_head, cfg.pointer_weight)  # all trains
         else:
-            model = add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.train_vision)
+            model = add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.vision)
         return self._checkpointing(model)
 
     def _checkpointing(self, model):
@@ -113,7 +113,7 @@ class PlannerJob:
     def load_model(self, directory: Path) -> torch.nn.Module:
         cfg = self.config
         return self._checkpointing(load_planner(directory, None if cfg.model == TINY else cfg.model, trainable=True,
-                                                train_vision=cfg.train_vision))
+                                                vision=cfg.vision))
 
     # --- the data
     def _trajectories(self, root: Path, files, augment: bool) -> TrajectoryDataset:

@@ -7,7 +7,8 @@ validation, checkpoints and resume.
 
 Resume is exact: the batches of epoch e are a permutation seeded by (seed, e), a checkpoint sits on an
 optimiser-step boundary and holds the optimiser, scheduler and torch RNG states, and a resumed run skips the
-micro-batches already seen. Validation runs under a forked RNG, so it never changes what training draws.
+micro-batches already seen. A resumed run may ask for more steps (or epochs) than it was started with: the
+learning rate then follows the warm-up + cosine schedule recomputed over the new total from the step reached. Validation runs under a forked RNG, so it never changes what training draws.
 """
 
 from __future__ import annotations
@@ -151,6 +152,11 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
         if torch.cuda.is_available() and state.get("cuda_rng") is not None:
             torch.cuda.set_rng_state_all(state["cuda_rng"])
         step = state["step"]
+        if step > total:
+            raise UsageError(f"{run_dir} is at step {step}, past the {total} steps asked: resume with more steps")
+        # a longer run (--steps/--epochs): the schedule continues over the new total from this step
+        for group, base_lr in zip(optimizer.param_groups, scheduler.base_lrs):
+            group["lr"] = base_lr * lr_factor(step, total, optim.warmup_steps, optim.min_lr_ratio)
     model, optimizer = accelerator.prepare(model, optimizer)
 
     if accelerator.is_main_process:

@@ -65,17 +65,21 @@ def _differences(a, b, prefix="") -> list[str]:
     return [] if a == b else [prefix.rstrip(".")]
 
 
+# what a resumed run may change: its length (the loop recomputes the schedule over the new total)
+EXTENDABLE = ("optim.steps", "optim.epochs")
+
+
 def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
     """Check that RUN can take this run before anything is written; True when a checkpoint is resumed.
-    Refused: resuming a run with another config, starting over a folder that holds a trained run, or a
-    folder that cannot be written."""
+    Refused: resuming a run with another config (but another length, `EXTENDABLE`), starting over a folder
+    that holds a trained run, or a folder that cannot be written."""
     run_dir = check_output_dir(run_dir, "run folder")
     if run_dir.is_dir():
         recover(run_dir)
     has_checkpoint = (run_dir / MODEL).is_dir()
     if (run_dir / CONFIG).is_file():
         previous = read_config(run_dir)
-        diff = _differences(previous, config)
+        diff = [d for d in _differences(previous, config) if not (resume and d in EXTENDABLE)]
         if diff and has_checkpoint:
             raise UsageError(f"{run_dir} holds a run with another config (differs in {', '.join(diff[:6])}); "
                              "choose another --out")

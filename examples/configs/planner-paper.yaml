@@ -1,11 +1,14 @@
 # The paper's planner (appendix, Table "hyper-parameters"): Qwen2.5-VL-3B-Instruct, LoRA r=8 alpha=32 on the
-# language model, vision tower trained, merger frozen; lr 3e-4, batch 64, one epoch.
+# linear layers of the language model and of the vision tower, merger frozen; lr 3e-4, batch 64, one epoch.
+# Table 6's "Freeze ViT: False, Freeze Aligner: True, Freeze LLM: False" are ms-swift's flags: under its LoRA
+# training freeze_vit false means LoRA adapters on the ViT, not the whole tower trained. `vision: full` trains
+# the whole 632 M-parameter tower instead (at lr 3e-4 it risks the pretrained grounding); `frozen` none of it.
 # batch_size is per device: 16 x grad_accum 4 = 64 on one GPU; with `accelerate launch` on 4 GPUs set
 # grad_accum 1.
 model: Qwen/Qwen2.5-VL-3B-Instruct
 lora_rank: 8
 lora_alpha: 32
-train_vision: true
+vision: lora
 gradient_checkpointing: true  # activations at batch 16 otherwise exceed one GPU (bench/results/planner.txt)
 image_size: 224
 optim:

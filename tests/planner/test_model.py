@@ -1,11 +1,15 @@
 """Fine-tuning on the tiny model saved as if it were a pretrained checkpoint: the paper's LoRA setting."""
 
+import dataclasses
+
 import pytest
 import torch
+from safetensors.torch import load_file
 
 from clap_core.errors import UsageError
 from clap_core.planner import PlannerConfig, build_job
-from clap_core.planner.model import build_tiny, save_planner
+from clap_core.planner.config import resolve_planner_config
+from clap_core.planner.model import build_tiny, load_pretrained, save_planner
 from clap_core.planner.decoding import DECODINGS, Decoder
 
 from .conftest import IMAGE_SIZE
@@ -33,16 +37,15 @@ def _one_step(job, model, samples):
 
 
 def _group(name: str) -> str:
+    where = "merger" if ".visual.merger." in name else "vision" if ".visual." in name else "language model"
     if "lora_" in name:
-        return "lora_A" if "lora_A" in name else "lora_B"
-    if ".visual.merger." in name:
-        return "merger"
-    return "vision" if ".visual." in name else "language model"
+        return f"{where} lora_A" if "lora_A" in name else f"{where} lora_B"
+    return where
 
 
-@pytest.mark.parametrize("train_vision", [True, False])
-def test_a_lora_step_changes_only_the_adapters_and_the_vision_tower(data_dir, pretrained, train_vision):
-    job = build_job(data_dir, _config(str(pretrained), train_vision=train_vision))
+@pytest.mark.parametrize("vision", ["lora", "full", "frozen"])
+def test_a_lora_step_changes_only_the_adapters_and_the_vision_tower(data_dir, pretrained, vision):
+    job = build_job(data_dir, _config(str(pretrained), vision=vision))
     model = job.build_model()
     before = {n: p.detach().clone() for n, p in model.named_parameters()}
     steps = job.train_dataset().sources["steps"][0]
@@ -51,9 +54,30 @@ def test_a_lora_step_changes_only_the_adapters_and_the_vision_tower(data_dir, pr
     for name, p in model.named_parameters():
         changed.setdefault(_group(name), set()).add(not torch.equal(p, before[name]))
     # lora_A gets no gradient on the first step (lora_B starts at zero), so it may stay as it was
-    assert changed["lora_B"] == {True}
+    assert changed["language model lora_B"] == {True}
     assert changed["language model"] == {False} and changed["merger"] == {False}
-    assert changed["vision"] == ({True} if train_vision else {False})
+    assert changed["vision"] == ({True} if vision == "full" else {False})
+    assert changed.get("vision lora_B") == ({True} if vision == "lora" else None)
+    assert "merger lora_A" not in changed
+
+
+def test_the_paper_preset_trains_exactly_lora_on_the_vision_tower_and_the_llm_linears(data_dir, pretrained):
+    paper = resolve_planner_config("paper", model=str(pretrained))
+    assert (paper.vision, paper.lora_rank, paper.lora_alpha) == ("lora", 8, 32)
+    job = build_job(data_dir, dataclasses.replace(paper, image_size=IMAGE_SIZE, language_plans=False,
+                                                  object_positions=False, augment=False))
+    model = job.build_model()
+    trainable = {n: p for n, p in model.named_parameters() if p.requires_grad}
+    assert trainable and all(".lora_A." in n or ".lora_B." in n for n in trainable)
+    # every linear layer of the base model's vision blocks and language-model layers is adapted, nothing else
+    base = {n: m for n, m in load_pretrained(str(pretrained)).named_modules() if isinstance(m, torch.nn.Linear)}
+    linears = {n for n in base if ".visual.blocks." in f".{n}" or ".language_model.layers." in f".{n}"}
+    assert any(".merger." in n for n in base) and any("lm_head" in n for n in base)  # linears that stay frozen
+    adapted = {n.removeprefix("base_model.model.").rsplit(".lora_", 1)[0] for n in trainable}
+    assert adapted == linears and any(".visual.blocks." in f".{n}" for n in adapted)
+    assert sum(p.numel() for p in trainable.values()) == sum(8 * (base[n].in_features + base[n].out_features)
+                                                             for n in linears)
+    assert job.trainable_parameters(model) == list(trainable.values())
 
 
 def test_save_and_load_give_identical_generations(data_dir, pretrained, tmp_path):
@@ -62,7 +86,10 @@ def test_save_and_load_give_identical_generations(data_dir, pretrained, tmp_path
     steps = job.train_dataset().sources["steps"][0]
     _one_step(job, model, [steps[0], steps[5]])
     job.save_model(model, tmp_path / "model")
-    assert (tmp_path / "model" / "adapter_config.json").is_file() and (tmp_path / "model" / "adapter_model.safetensors").is_file()
+    assert (tmp_path / "model" / "adapter_config.json").is_file()
+    adapters = load_file(tmp_path / "model" / "adapter_model.safetensors")
+    assert any(".visual.blocks." in k for k in adapters) and not any(".merger." in k for k in adapters)
+    assert not (tmp_path / "model" / "vision_tower.safetensors").exists()  # vision lora: only adapters are trained
     reloaded = job.load_model(tmp_path / "model")
     model.eval(), reloaded.eval()
     for decoding in DECODINGS:

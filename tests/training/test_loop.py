@@ -128,6 +128,26 @@ def test_a_run_folder_with_another_config_is_refused_before_anything_is_written(
     assert {p: p.stat().st_mtime_ns for p in run.rglob("*")} == before
 
 
+def test_resume_with_more_steps_extends_the_run_over_the_recomputed_schedule(tmp_path):
+    whole, short = tmp_path / "whole", tmp_path / "short"
+    train(LineJob(), whole, OPTIM)
+    train(LineJob(), short, dataclasses.replace(OPTIM, steps=6))
+    before = {p: p.stat().st_mtime_ns for p in short.rglob("*")}
+    with pytest.raises(UsageError, match="another config"):  # a longer run, but not another one
+        train(LineJob(), short, dataclasses.replace(OPTIM, steps=12, lr=0.01), resume=True)
+    with pytest.raises(UsageError, match="at step 6, past the 4 steps"):
+        train(LineJob(), short, dataclasses.replace(OPTIM, steps=4), resume=True)
+    assert {p: p.stat().st_mtime_ns for p in short.rglob("*")} == before
+    train(LineJob(), short, OPTIM, resume=True)
+    rows = [r for r in read_metrics(short) if "loss" in r]
+    assert [r["step"] for r in rows] == list(range(1, 13))
+    assert json.loads((short / "config.json").read_text())["optim"]["steps"] == 12
+    # from step 7 on the learning rate is the 12-step schedule's, as in a run asked for 12 steps from the start
+    whole_lr = {r["step"]: r["lr"] for r in read_metrics(whole) if "lr" in r}
+    assert [r["lr"] for r in rows[6:]] == pytest.approx([whole_lr[s] for s in range(7, 13)])
+    assert rows[5]["lr"] == pytest.approx(OPTIM.lr * OPTIM.min_lr_ratio)  # the 6-step run had ended its cosine
+
+
 @pytest.mark.parametrize("out", ["/proc/clap-run", "file/run"])
 def test_an_unwritable_run_folder_is_a_usage_error(tmp_path, monkeypatch, out):
     monkeypatch.chdir(tmp_path)
