@@ -46,11 +46,21 @@ class TrajectoryConfig:
     # None: new noise and augmentation in every epoch. K: a fixed pool of K draws per sample, epoch e
     # reuses draw e % K - what lets the views be cached (a sample without noise or augmentation has one).
     draws_per_sample: int | None = None
+    # every observation this many times in one epoch, each copy its own draw (the paper's Table 5 counts about
+    # 8.5 augmented samples per observation); with a pool, draws_per_sample must hold them all
+    draws_per_epoch: int = 1
     zoom_views: bool = True  # False: no zoomed views (the planner reads only the full scene): half the rendering
 
     def __post_init__(self):
         if self.draws_per_sample is not None and self.draws_per_sample < 1:
             raise ValueError(f"draws_per_sample is None or at least 1, got {self.draws_per_sample}")
+        if self.draws_per_epoch < 1:
+            raise ValueError(f"draws_per_epoch must be at least 1, got {self.draws_per_epoch}")
+        if self.draws_per_epoch > 1 and not self.random:
+            raise ValueError("draws_per_epoch > 1 repeats identical samples without noise or augmentation")
+        if self.draws_per_sample is not None and self.random and self.draws_per_epoch > self.draws_per_sample:
+            raise ValueError(f"an epoch's {self.draws_per_epoch} draws per observation need a pool of at least as many "
+                             f"(draws_per_sample {self.draws_per_sample})")
 
     @property
     def random(self) -> bool:
@@ -100,18 +110,24 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         """New noise and augmentation draws for a new pass over the data."""
         self.epoch = epoch
 
-    def draw(self) -> int:
-        """Which draw of noise and augmentation this epoch's samples use."""
+    def draw(self, copy: int = 0) -> int:
+        """Which draw of noise and augmentation this epoch's `copy` of its observations uses."""
         cfg = self.config
         if not cfg.random:
             return 0
-        return self.epoch if cfg.draws_per_sample is None else self.epoch % cfg.draws_per_sample
+        draw = self.epoch * cfg.draws_per_epoch + copy
+        return draw if cfg.draws_per_sample is None else draw % cfg.draws_per_sample
 
     def __len__(self) -> int:
-        return len(self.refs)
+        return len(self.refs) * self.config.draws_per_epoch
+
+    def ref_index(self, index: int) -> int:
+        """The observation (index into `refs`) of sample `index`."""
+        return index % len(self.refs)
 
     def __getitem__(self, index: int) -> dict:
-        ref, cfg, draw = self.refs[index], self.config, self.draw()
+        copy, index = divmod(index, len(self.refs))
+        ref, cfg, draw = self.refs[index], self.config, self.draw(copy)
         rng = np.random.default_rng([cfg.seed, draw, index])
         episode: Episode = self.episodes[ref.file]
         keyframe = episode.keyframes[ref.action]

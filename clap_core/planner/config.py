@@ -47,6 +47,7 @@ class PlannerConfig:
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
     followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
     augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)
+    trajectory_draws: int = 1  # augmented draws of every trajectory observation per epoch (at most view_draws)
     view_cache: bool = False  # keep rendered views in DATA_DIR/.planner-cache: pays from the second pass over the data
     view_draws: int = 4  # fixed pool of augmentation draws per sample, cycled over epochs (what makes it cacheable)
     val_fraction: float = 0.1  # episodes held out by seed when no validation folder is given
@@ -67,7 +68,7 @@ class PlannerConfig:
                      "pointer_weight"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must not be negative, got {getattr(self, name)}")
-        for name in ("lora_rank", "lora_alpha", "max_new_tokens", "view_draws"):
+        for name in ("lora_rank", "lora_alpha", "max_new_tokens", "view_draws", "trajectory_draws"):
             if getattr(self, name) < 1:
                 problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
         if not 0 < self.top_p <= 1:
@@ -81,6 +82,11 @@ class PlannerConfig:
         if self.pointer_head and self.model != "tiny":
             problems.append("pointer_head is for the tiny model only: a pretrained Qwen keeps its own architecture "
                             f"and writes its coordinates itself (model {self.model!r})")
+        if self.trajectory_draws > 1 and not self.augment:
+            problems.append("trajectory_draws > 1 repeats identical samples without augmentation")
+        if self.trajectory_draws > self.view_draws:
+            problems.append(f"an epoch's trajectory_draws ({self.trajectory_draws}) need as many draws in the pool "
+                            f"(view_draws {self.view_draws})")
         if self.vision not in VISION_MODES:
             problems.append(f"vision is one of {', '.join(VISION_MODES)}, got {self.vision!r}")
         if self.decoding not in DECODINGS:

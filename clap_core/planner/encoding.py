@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import torch
 
-from .model import EOS
+from .model import EOS, IGNORE
 from .pointer import query_token_indices
 from .prompts import VIEW_NAMES, Conversation
 
-IGNORE = -100
 # per-token inputs of the processor, and the value that pads each
 TOKEN_FIELDS = {"input_ids": None, "attention_mask": 0, "mm_token_type_ids": 0}
 

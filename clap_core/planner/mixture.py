@@ -49,7 +49,7 @@ class StepConversations(torch.utils.data.Dataset):
 
     def __getitem__(self, index: int) -> Conversation:
         s = self.trajectories[index]
-        episode = self.trajectories.episodes[self.trajectories.refs[index].file]
+        episode = self.trajectories.episodes[self.trajectories.refs[self.trajectories.ref_index(index)].file]
         plan = s["subtask_plan"] if self.options.last_step else _flat(episode.plan)
         objects = {name: _pixels(s["object_pixels"][name], self.geometry) for name, p in s["objects"].items()
                    if bool(self.geometry.inside(p))}

@@ -43,6 +43,7 @@ QWEN_CHAT_TEMPLATE = (
     "{% elif 'text' in content %}{{ content['text'] }}{% endif %}{% endfor %}<|im_end|>\n{% endif %}{% endfor %}"
     "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}")
 TINY_VOCAB = 2048
+IGNORE = -100  # a label the loss skips (the prompt's and the padding's)
 VISION_TOWER_FILE = "vision_tower.safetensors"
 # The language model's projections (not the vision blocks', which reuse the MLP names)
 LLM_LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
@@ -136,6 +137,21 @@ def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = 
     model.generation_config.pad_token_id = config.pad_token_id
     model.generation_config.eos_token_id = config.eos_token_id
     return model
+
+
+def answer_only(inputs: dict) -> tuple[dict, torch.Tensor]:
+    """Model inputs (with `labels`) -> the inputs that make the model compute logits at the answer positions
+    only (`logits_to_keep`: the positions whose next token is an answer token; the whole sequence's logits
+    cost 0.6 GB a sample on the 3B model) and no loss, and the answer tokens those logits predict."""
+    labels = inputs["labels"]
+    keep = torch.zeros_like(labels, dtype=torch.bool)
+    keep[:, :-1] = labels[:, 1:] != IGNORE
+    return {k: v for k, v in inputs.items() if k != "labels"} | {"logits_to_keep": keep}, labels[:, 1:][keep[:, :-1]]
+
+
+def answer_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """The mean cross-entropy over the answer tokens (transformers' causal-LM loss, on the kept logits)."""
+    return torch.nn.functional.cross_entropy(logits.float(), targets)
 
 
 def _loading(name: str, what: str):

@@ -28,6 +28,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from ..errors import ClapError
+from .model import answer_loss, answer_only
 from .prompts import N_VIEWS
 
 HEAD_FILE = "pointer_head.safetensors"
@@ -188,13 +189,15 @@ class GroundedPlanner(torch.nn.Module):
         return self.head.readout(logits.float(), *grids.shape[-2:])[0]
 
     def forward(self, pointer_rows=None, pointer_tokens=None, pointer_images=None, pointer_targets=None, **inputs):
+        """With `labels` among the inputs: the text loss on logits at the answer positions only."""
+        inputs, targets = answer_only(inputs)
         if pointer_rows is None or len(pointer_rows) == 0 or "pixel_values" not in inputs:
-            out = self.vlm(**inputs)
-            zero = out.loss.new_zeros(())
-            return {"loss": out.loss, "text_loss": out.loss.detach(), "pointer_loss": zero}
+            text = answer_loss(self.vlm(**inputs).logits, targets)
+            return {"loss": text, "text_loss": text.detach(), "pointer_loss": text.new_zeros(())}
         logits, out, (h, w) = self.point_logits(pointer_rows, pointer_tokens, pointer_images, **inputs)
         pointer = self.head.loss(logits, pointer_targets, h, w)
-        return {"loss": out.loss + self.pointer_weight * pointer, "text_loss": out.loss.detach(),
+        text = answer_loss(out.logits, targets)
+        return {"loss": text + self.pointer_weight * pointer, "text_loss": text.detach(),
                 "pointer_loss": pointer.detach()}
 
     @torch.no_grad()

@@ -32,8 +32,8 @@ from .config import PlannerConfig
 from .encoding import Encoder
 from .mixture import (LanguagePlanConversations, Mixture, ObjectConversations, StepConversations,
                       TrajectoryPlanConversations)
-from .model import (TINY, add_lora, build_tiny, load_planner, load_pretrained, load_processor, save_planner,
-                    tiny_processor)
+from .model import (TINY, add_lora, answer_loss, answer_only, build_tiny, load_planner, load_pretrained,
+                    load_processor, save_planner, tiny_processor)
 from .decoding import Answer, Decoder
 from .prompts import PlannerOutputError
 
@@ -120,7 +120,8 @@ class PlannerJob:
         cfg = self.config
         traj = TrajectoryConfig(followups=cfg.followups, centre_noise=0.0, augment=AugmentConfig() if augment else None,
                                 geometry=self.geometry, seed=cfg.seed, zoom_views=False,
-                                draws_per_sample=cfg.view_draws if augment else None)
+                                draws_per_sample=cfg.view_draws if augment else None,
+                                draws_per_epoch=cfg.trajectory_draws if augment else 1)
         cache = root / CACHE_FOLDER if cfg.view_cache else None
         return TrajectoryDataset(root, traj, cache=cache, files=files)
 
@@ -175,7 +176,8 @@ class PlannerJob:
         parts = {"answer_tokens": float((batch["labels"] != -100).sum())}
         inputs = {k: batch[k] for k in MODEL_INPUTS if k in batch}
         if not self.config.pointer_head:
-            return model(**inputs).loss, parts
+            inputs, targets = answer_only(inputs)
+            return answer_loss(model(**inputs).logits, targets), parts
         out = model(**inputs, **{k: batch[k] for k in POINTER_INPUTS})
         return out["loss"], parts | {"text_loss": float(out["text_loss"]), "pointer_loss": float(out["pointer_loss"])}
 

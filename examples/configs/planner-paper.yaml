@@ -11,6 +11,12 @@ lora_alpha: 32
 vision: lora
 gradient_checkpointing: true  # activations at batch 16 otherwise exceed one GPU (bench/results/planner.txt)
 image_size: 224
+# Table 5's training samples per epoch with the GPU recipe's data (README, bench/recipe_counts.py): 212 template
+# paraphrases of each plan (the paper had an LLM paraphrase them; the project's templates stand in), 8 augmented
+# draws of every trajectory observation (a pool of 8 per observation)
+plan_paraphrases: 212
+trajectory_draws: 8
+view_draws: 8
 optim:
   lr: 3.0e-4
   batch_size: 16

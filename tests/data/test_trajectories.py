@@ -77,6 +77,24 @@ def test_draws_are_deterministic_per_seed_epoch_and_index(root):
     assert not torch.equal(a[2]["zoom_centre"], b[2]["zoom_centre"])
 
 
+def test_several_draws_per_epoch_give_every_observation_that_many_augmented_copies(root):
+    once = TrajectoryDataset(root, TrajectoryConfig(seed=3, geometry=GEOMETRY, zoom_views=False))
+    thrice = TrajectoryDataset(root, TrajectoryConfig(seed=3, geometry=GEOMETRY, zoom_views=False, draws_per_epoch=3))
+    n = len(once)
+    assert len(thrice) == 3 * n
+    copies = [thrice[2 + k * n] for k in range(3)]
+    assert {c["step"] for c in copies} == {once[2]["step"]}
+    torch.testing.assert_close(copies[0]["action"], once[2]["action"])  # copy 0 of epoch 0 is the single draw
+    actions = torch.stack([c["action"] for c in copies])
+    assert len({tuple(a.tolist()) for a in actions}) == 3  # each copy its own augmentation
+    thrice.set_epoch(1)
+    assert not any(torch.equal(thrice[2]["action"], a) for a in actions)  # the next epoch draws anew
+    with pytest.raises(ValueError, match="pool of at least as many"):
+        TrajectoryConfig(draws_per_epoch=3, draws_per_sample=2)
+    with pytest.raises(ValueError, match="identical samples"):
+        TrajectoryConfig(draws_per_epoch=2, augment=None, centre_noise=0.0)
+
+
 def test_collate_batches_tensors_and_keeps_text(root):
     ds = TrajectoryDataset(root, TrajectoryConfig(geometry=GEOMETRY))
     batch = next(iter(DataLoader(ds, batch_size=3, collate_fn=collate_trajectories)))

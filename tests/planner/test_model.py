@@ -9,7 +9,8 @@ from safetensors.torch import load_file
 from clap_core.errors import UsageError
 from clap_core.planner import PlannerConfig, build_job
 from clap_core.planner.config import resolve_planner_config
-from clap_core.planner.model import build_tiny, load_pretrained, save_planner
+from clap_core.planner.model import answer_only, build_tiny, load_pretrained, save_planner
+from clap_core.planner.training import MODEL_INPUTS, POINTER_INPUTS
 from clap_core.planner.decoding import DECODINGS, Decoder
 
 from .conftest import IMAGE_SIZE
@@ -124,3 +125,21 @@ def test_gradient_checkpointing_gives_the_same_gradients(data_dir):
         loss.backward()
         grads.append(torch.cat([p.grad.flatten() for p in model.parameters()]))
     torch.testing.assert_close(grads[0], grads[1])
+
+
+@pytest.mark.parametrize("pointer_head", [False, True])
+def test_the_answer_only_loss_equals_the_loss_over_the_whole_sequences_logits(data_dir, pointer_head):
+    job = build_job(data_dir, _config("tiny", pointer_head=pointer_head))
+    model = job.build_model()
+    sources = job.train_dataset().sources
+    batch = job.collate([sources["steps"][0][0], sources["trajectory_plans"][0][1], sources["steps"][0][5]])
+    loss, _ = job.loss(model, batch)
+    vlm = model.vlm if pointer_head else model
+    inputs = {k: batch[k] for k in MODEL_INPUTS if k in batch}
+    full = vlm(**inputs)
+    assert full.logits.shape[:2] == batch["labels"].shape  # the reference: logits at every position
+    answer_inputs, targets = answer_only(inputs)
+    assert vlm(**answer_inputs).logits.shape == (int((batch["labels"] != -100).sum()), full.logits.shape[-1])
+    text_loss = model(**inputs, **{k: batch[k] for k in POINTER_INPUTS})["text_loss"] if pointer_head else loss
+    torch.testing.assert_close(text_loss, full.loss)
+    assert len(targets) == int((batch["labels"] != -100).sum())
