@@ -43,7 +43,7 @@ from rich.table import Table  # noqa: E402
 
 from clap_core.data.collect import CollectConfig, collect  # noqa: E402
 from clap_core.planner import build_job, resolve_planner_config  # noqa: E402
-from clap_core.planner.model import add_lora  # noqa: E402
+from clap_core.planner.model import add_lora, qwen25_vl_3b_config  # noqa: E402
 from clap_core.planner.session import Planner  # noqa: E402
 
 torch.set_num_threads(ARGS.threads)
@@ -95,22 +95,16 @@ def paper_model_numbers(tokens_per_sample: float, patches_per_sample: int) -> li
     """Qwen2.5-VL-3B-Instruct's configuration written out from its published config.json, instantiated on
     the meta device (no weights), LoRA added as the paper fine-tunes it."""
     from accelerate import init_empty_weights
-    from transformers import Qwen2_5_VLConfig, Qwen2_5_VLForConditionalGeneration
+    from transformers import Qwen2_5_VLForConditionalGeneration
 
-    text = dict(vocab_size=151936, hidden_size=2048, intermediate_size=11008, num_hidden_layers=36,
-                num_attention_heads=16, num_key_value_heads=2, max_position_embeddings=128000, tie_word_embeddings=True,
-                rope_parameters={"rope_type": "default", "rope_theta": 1000000.0, "mrope_section": [16, 24, 24]})
-    vision = dict(depth=32, hidden_size=1280, intermediate_size=3420, num_heads=16, out_hidden_size=2048,
-                  fullatt_block_indexes=[7, 15, 23, 31], window_size=112, patch_size=14, spatial_merge_size=2,
-                  temporal_patch_size=2)
-    config = Qwen2_5_VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=True)
+    config = qwen25_vl_3b_config()
     with init_empty_weights():
         model = Qwen2_5_VLForConditionalGeneration(config)
     model.tie_weights()  # the input embedding doubles as the output layer (not tied inside the meta context)
     total = sum(p.numel() for p in model.parameters())
     vision_params = sum(p.numel() for n, p in model.named_parameters() if ".visual." in n and ".merger." not in n)
     merger = sum(p.numel() for n, p in model.named_parameters() if ".visual.merger." in n)
-    model = add_lora(model, rank=8, alpha=32)
+    model = add_lora(model, rank=8, alpha=32, vision="full")  # the numbers below were computed for vision full
     lora = sum(p.numel() for n, p in model.named_parameters() if "lora_" in n)
     trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)
     h, inter, layers, vocab = 2048, 11008, 36, 151936

@@ -117,6 +117,28 @@ def tiny_model_config(tokenizer, image_size: int = 224):
                             eos_token_id=ids[EOS], pad_token_id=ids[PAD], tie_word_embeddings=False)
 
 
+def qwen25_vl_3b_config(tokenizer=None):
+    """Qwen2.5-VL-3B-Instruct's architecture (the hyper-parameters of its published config.json), to measure
+    the paper's model where the hub is out of reach; with `tokenizer` (the tiny one), its special-token ids
+    (the vocabulary stays Qwen's 151,936)."""
+    from transformers import Qwen2_5_VLConfig
+
+    text = dict(vocab_size=151936, hidden_size=2048, intermediate_size=11008, num_hidden_layers=36,
+                num_attention_heads=16, num_key_value_heads=2, max_position_embeddings=128000, tie_word_embeddings=True,
+                rope_parameters={"rope_type": "default", "rope_theta": 1000000.0, "mrope_section": [16, 24, 24]})
+    vision = dict(depth=32, hidden_size=1280, intermediate_size=3420, num_heads=16, out_hidden_size=2048,
+                  fullatt_block_indexes=[7, 15, 23, 31], window_size=112, patch_size=14, spatial_merge_size=2,
+                  temporal_patch_size=2)
+    ids = {}
+    if tokenizer is not None:
+        token = {t: tokenizer.convert_tokens_to_ids(t) for t in SPECIAL_TOKENS}
+        ids = dict(image_token_id=token["<|image_pad|>"], video_token_id=token["<|video_pad|>"],
+                   vision_start_token_id=token["<|vision_start|>"], vision_end_token_id=token["<|vision_end|>"],
+                   bos_token_id=token[PAD], eos_token_id=token[EOS], pad_token_id=token[PAD])
+        text |= {k: ids[k] for k in ("bos_token_id", "eos_token_id", "pad_token_id")}
+    return Qwen2_5_VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=True, **ids)
+
+
 def tiny_processor(image_size: int):
     return make_processor(train_tiny_tokenizer(), image_size)
 

@@ -3,6 +3,7 @@
 steps of training); that the pipeline runs, records what it ran on and resumes is."""
 
 import json
+import shutil
 
 import imageio.v2 as imageio
 import pytest
@@ -60,6 +61,39 @@ def test_training_commands_write_run_folders(runs, two_task_dataset):
     again = runner.invoke(app, ["train-actor", str(two_task_dataset), "--config", str(runs / "actor.yaml"),
                                 "--out", str(runs / "actor")])
     assert again.exit_code == 2 and "--resume" in again.output  # a trained run is never silently overwritten
+
+
+@pytest.mark.parametrize("name, command", [("planner", "finetune-planner"), ("actor", "train-actor")])
+def test_resume_with_more_steps_extends_a_finished_run(runs, two_task_dataset, tmp_path, name, command):
+    run = tmp_path / name
+    shutil.copytree(runs / name, run)  # the fixture's run: `--steps 2` through the config (it stays as it is)
+    yaml = runs / f"{name}.yaml"
+    refused = runner.invoke(app, [command, str(two_task_dataset), "--config", str(yaml), "--out", str(run),
+                                  "--steps", "4", "--lr", "0.5", "--resume"])
+    assert refused.exit_code == 2 and "another config" in refused.output  # only the length may change
+    invoke(command, two_task_dataset, "--config", yaml, "--out", run, "--steps", 4, "--resume")
+    rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows if "loss" in r] == [1, 2, 3, 4]
+    assert json.loads((run / "config.json").read_text())["optim"]["steps"] == 4
+    shorter = runner.invoke(app, [command, str(two_task_dataset), "--config", str(yaml), "--out", str(run),
+                                  "--steps", "3", "--resume"])
+    assert shorter.exit_code == 2 and "at step 4" in shorter.output
+
+
+@pytest.mark.parametrize("inputs", ["rgb", "rgbd", "rgbd+pos"])
+def test_each_actor_inputs_ablation_trains_and_is_recorded(runs, two_task_dataset, tmp_path, inputs):
+    from clap_core.actor import Actor
+
+    run = tmp_path / "actor"
+    invoke("train-actor", two_task_dataset, "--config", runs / "actor.yaml", "--out", run, "--steps", 1,
+           "--actor-inputs", inputs)
+    assert json.loads((run / "config.json").read_text())["job"]["inputs"] == inputs
+    actor = Actor.from_pretrained(run)
+    assert actor.config.inputs == inputs and actor.describe()["inputs"] == inputs
+    encoder = actor.fine.encoder
+    assert (encoder.dinov2 is not None, encoder.position is not None) == {
+        "rgb": (False, False), "rgbd": (True, False), "rgbd+pos": (True, True)}[inputs]
+    assert (run / "model" / "dinov2").is_dir() == (inputs != "rgb")
 
 
 @pytest.mark.parametrize("name, options", [
