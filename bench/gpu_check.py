@@ -30,7 +30,10 @@ def _args():
     parser.add_argument("--tiny", action="store_true", help="tiny sizes on the CPU (checks the script, measures nothing)")
     parser.add_argument("--steps", type=int, default=3, help="timed training steps per model (after one warm-up)")
     parser.add_argument("--out", type=Path, default=None, help="default bench/results/gpu.txt (--tiny: print only)")
-    return parser.parse_args()
+    args = parser.parse_args()
+    if args.steps < 1:
+        parser.error("--steps must be at least 1")
+    return args
 
 
 ARGS = _args()
@@ -48,7 +51,8 @@ from clap_core.policy.base import History  # noqa: E402
 from clap_core.policy.clap import ClapPolicy  # noqa: E402
 from clap_core.sim.cameras import CameraConfig  # noqa: E402
 from clap_core.tasks.env import EnvConfig, TaskEnv  # noqa: E402
-from clap_core.training import OptimConfig, make_optimizer, train  # noqa: E402
+from clap_core.training import OptimConfig, train  # noqa: E402
+from clap_core.training.loop import make_optimizer  # noqa: E402
 
 TASK = "push_button+0"
 GiB = 2 ** 30
@@ -178,12 +182,11 @@ def policy_check(data: Path, root: Path, image_size: int) -> tuple[str, dict]:
     observation = env.observe()
     policy.act(observation, env.instruction, History())  # warm-up (round 1 and round 2)
     start = time.perf_counter()
-    steps = 3
-    for _ in range(steps):
+    for _ in range(ARGS.steps):
         policy.act(observation, env.instruction, History())
     env.close()
     return f"CLAP policy step on {DEVICE} (tiny planner + actor, free of the renderer)", \
-        {"s_per_step": (time.perf_counter() - start) / steps}
+        {"s_per_step": (time.perf_counter() - start) / ARGS.steps}
 
 
 def _row(name: str, values: dict) -> str:

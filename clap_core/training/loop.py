@@ -8,7 +8,8 @@ validation, checkpoints and resume.
 Resume is exact: the batches of epoch e are a permutation seeded by (seed, e), a checkpoint sits on an
 optimiser-step boundary and holds the optimiser, scheduler and torch RNG states, and a resumed run skips the
 micro-batches already seen. A resumed run may ask for more steps (or epochs) than it was started with: the
-learning rate then follows the warm-up + cosine schedule recomputed over the new total from the step reached. Validation runs under a forked RNG, so it never changes what training draws.
+learning rate then follows the warm-up + cosine schedule recomputed over the new total from the step reached.
+Validation runs under a forked RNG, so it never changes what training draws.
 """
 
 from __future__ import annotations

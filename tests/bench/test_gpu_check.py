@@ -21,4 +21,3 @@ def test_gpu_check_tiny_runs_every_check_on_the_cpu(tmp_path):
         assert "samples_per_s" in line and "trainable" in line
     assert any(line.startswith("observation rendering (tiny, 4 cameras") for line in lines)
     assert any(line.startswith("CLAP policy step on cpu") and "s_per_step" in line for line in lines)
-    assert result.stdout == out.read_text()

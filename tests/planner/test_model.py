@@ -66,7 +66,7 @@ def test_the_paper_preset_trains_exactly_lora_on_the_vision_tower_and_the_llm_li
     paper = resolve_planner_config("paper", model=str(pretrained))
     assert (paper.vision, paper.lora_rank, paper.lora_alpha) == ("lora", 8, 32)
     job = build_job(data_dir, dataclasses.replace(paper, image_size=IMAGE_SIZE, language_plans=False,
-                                                  object_positions=False, augment=False))
+                                                  object_positions=False))
     model = job.build_model()
     trainable = {n: p for n, p in model.named_parameters() if p.requires_grad}
     assert trainable and all(".lora_A." in n or ".lora_B." in n for n in trainable)
