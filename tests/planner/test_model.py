@@ -78,7 +78,7 @@ def test_the_paper_preset_trains_exactly_lora_on_the_vision_tower_and_the_llm_li
     assert adapted == linears and any(".visual.blocks." in f".{n}" for n in adapted)
     assert sum(p.numel() for p in trainable.values()) == sum(8 * (base[n].in_features + base[n].out_features)
                                                              for n in linears)
-    assert job.trainable_parameters(model) == list(trainable.values())
+    assert [id(p) for p in job.trainable_parameters(model)] == [id(p) for p in trainable.values()]
 
 
 def test_save_and_load_give_identical_generations(data_dir, pretrained, tmp_path):
