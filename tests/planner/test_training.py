@@ -25,12 +25,13 @@ def _config(**changes) -> PlannerConfig:
 @pytest.fixture(scope="module")
 def overfit_run(data_dir, tmp_path_factory):
     """The tiny planner trained on the keyframes of the three training episodes (plans and steps: 14 samples)."""
-    job = build_job(data_dir, _config())
+    # with the pointer's offsets (the CPU preset's): without them the worst keypoint of this replay was 4.1 px off
+    # (seed 0, one thread; it had passed on two) and 12 px for seed 2 at 600 steps; with them 0.95 px for seed 0
+    # (bench/results/planner_grounding/overfit_robustness.py)
+    job = build_job(data_dir, _config(pointer_offsets=True))
     assert job.train_dataset().counts() == {"steps": 7, "trajectory_plans": 7}
     run = tmp_path_factory.mktemp("overfit")
-    # 400 steps: the text is learnt by about 200; the pointer's pixels are not robust to initialisation yet
-    # (issue 19's note: with PlannerConfig.seed 1 a keypoint was 4.1 px off at 400 steps and 2.1 px at 600, with
-    # seed 2 12 px at 600, and this seed 0 failed at 600), so this seed and length are the ones measured to pass
+    # 400 steps: the text is learnt by about 200
     optim = OptimConfig(lr=3e-3, batch_size=7, steps=400, epochs=None, log_every=10, seed=0)
     train(job, run, optim)
     return job, run
