@@ -1,0 +1,297 @@
+"""`clap export --format lerobot`: a dataset folder as a LeRobot dataset, format v3.0 (LeRobot's current one):
+
+    OUT/meta/info.json                                  codebase_version v3.0, fps, features, totals, path templates
+    OUT/meta/stats.json                                 per feature: min, max, mean, std, count, q01..q99
+    OUT/meta/tasks.parquet                              task (the index) -> task_index; a task is an episode's instruction
+    OUT/meta/episodes/chunk-000/file-000.parquet        per episode: length, tasks, where its frames and videos lie, stats
+    OUT/data/chunk-000/file-000.parquet                 one row per frame
+    OUT/videos/observation.images.<camera>/chunk-000/file-000.mp4   RGB of every episode, one after the other
+
+A frame is one recorded observation: the observation at each keyframe (`is_keyframe`), where the policy
+chooses that keyframe action, and the follow-ups recorded on the way from the previous one. Each frame carries
+the keyframe action it is paired with (`action`: xyz, quaternion xyzw, gripper open, ignore collisions;
+`keyframe_index`), the step instruction of that keyframe (`step_instruction`), the task (`task_index`, the
+episode's instruction), the gripper state (`observation.state`), the joints, and each camera's RGB (h264 mp4),
+metric depth, intrinsics and extrinsics. The frames are not evenly spaced in time (keyframes are whole motions
+apart): `fps` is nominal, the follow-ups' 20 Hz, and `timestamp` is frame_index / fps, which places each frame
+in the videos.
+
+Depth is not put in a video: mp4 is lossy and 8 bits (LeRobot's own depth video quantises to 12 bits on a log
+scale). It is a float32 column per camera, `observation.depth.<camera>` of shape (1, H, W), in metres, the
+values of the episode files bit for bit. Segmentation ids are not exported.
+
+Everything is written into a temporary sibling folder that becomes OUT once complete, so an interrupted export
+never leaves an OUT that looks whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+
+from ..errors import UsageError
+from ..validation import check_output_dir
+from .dataset import Dataset
+from .episode import Episode, read_episode
+
+CODEBASE_VERSION = "v3.0"
+FPS = 20  # nominal: the follow-up observations are 0.05 s apart (RLBench's control rate)
+CHUNKS_SIZE, DATA_FILE_MB, VIDEO_FILE_MB = 1000, 100, 200  # LeRobot's defaults
+CHUNK_FILE = "chunk-{chunk_index:03d}/file-{file_index:03d}"
+DATA_PATH = "data/" + CHUNK_FILE + ".parquet"
+VIDEO_PATH = "videos/{video_key}/" + CHUNK_FILE + ".mp4"
+EPISODES_PATH = "meta/episodes/" + CHUNK_FILE + ".parquet"
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)
+ACTION_NAMES = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open", "ignore_collisions"]
+STATE_NAMES = ["x", "y", "z", "qx", "qy", "qz", "qw", "gripper_open"]
+
+
+def _import_writers():
+    try:
+        import pandas
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise UsageError("the LeRobot export writes parquet with pyarrow and pandas: pip install pyarrow pandas "
+                         "(the project's `lerobot` extra)") from None
+    return pandas, pyarrow, pyarrow.parquet
+
+
+def _vector(dtype: str, names: list[str]) -> dict:
+    return {"dtype": dtype, "shape": [len(names)], "names": names}
+
+
+def lerobot_features(cameras: tuple[str, ...], size: int, joints: int) -> dict:
+    """The feature schema of meta/info.json (LeRobot's five index features included)."""
+    features = {}
+    for camera in cameras:
+        features[f"observation.images.{camera}"] = {
+            "dtype": "video", "shape": [size, size, 3], "names": ["height", "width", "channels"],
+            "info": {"video.height": size, "video.width": size, "video.codec": "h264", "video.pix_fmt": "yuv420p",
+                     "video.is_depth_map": False, "video.fps": FPS, "video.channels": 3, "has_audio": False}}
+    for camera in cameras:
+        features[f"observation.depth.{camera}"] = {"dtype": "float32", "shape": [1, size, size],
+                                                   "names": ["channels", "height", "width"], "info": {"unit": "m"}}
+        features[f"observation.intrinsics.{camera}"] = {"dtype": "float32", "shape": [3, 3], "names": None}
+        features[f"observation.extrinsics.{camera}"] = {"dtype": "float32", "shape": [4, 4], "names": None,
+                                                        "info": {"frame": "camera to world, OpenCV axes"}}
+    features["observation.state"] = _vector("float32", STATE_NAMES)
+    features["observation.joints"] = _vector("float32", [f"joint_{i}" for i in range(joints)])
+    features["action"] = _vector("float32", ACTION_NAMES)
+    features["is_keyframe"] = {"dtype": "bool", "shape": [1], "names": None}
+    features["keyframe_index"] = {"dtype": "int64", "shape": [1], "names": None}
+    features["step_instruction"] = {"dtype": "string", "shape": [1], "names": None}
+    for name, dtype in (("timestamp", "float32"), ("frame_index", "int64"), ("episode_index", "int64"),
+                        ("index", "int64"), ("task_index", "int64")):
+        features[name] = {"dtype": dtype, "shape": [1], "names": None}
+    return features
+
+
+def episode_frames(episode: Episode, episode_index: int, first_index: int, task_index: int) -> dict[str, np.ndarray]:
+    """Every column of the episode's frames (videos: the RGB arrays to encode), one row per observation."""
+    obs, n = episode.observations, len(episode.obs_action)
+    actions = np.stack([kf.action.to_array() for kf in episode.keyframes]).astype(np.float32)
+    columns: dict[str, np.ndarray] = {}
+    for c, camera in enumerate(episode.cameras):
+        columns[f"observation.images.{camera}"] = obs["rgb"][:, c]
+        columns[f"observation.depth.{camera}"] = obs["depth"][:, c, None].astype(np.float32)
+        columns[f"observation.intrinsics.{camera}"] = obs["intrinsics"][:, c].astype(np.float32)
+        columns[f"observation.extrinsics.{camera}"] = obs["extrinsics"][:, c].astype(np.float32)
+    columns["observation.state"] = np.concatenate([obs["gripper_pose"], obs["gripper_open"][:, None]], 1).astype(np.float32)
+    columns["observation.joints"] = obs["joints"].astype(np.float32)
+    columns["action"] = actions[episode.obs_action]
+    columns["is_keyframe"] = episode.obs_is_keyframe.astype(bool)
+    columns["keyframe_index"] = episode.obs_action.astype(np.int64)
+    columns["step_instruction"] = np.array([episode.keyframes[k].step for k in episode.obs_action], dtype=object)
+    columns["frame_index"] = np.arange(n, dtype=np.int64)
+    columns["timestamp"] = (columns["frame_index"] / FPS).astype(np.float32)
+    columns["episode_index"] = np.full(n, episode_index, dtype=np.int64)
+    columns["index"] = np.arange(first_index, first_index + n, dtype=np.int64)
+    columns["task_index"] = np.full(n, task_index, dtype=np.int64)
+    return columns
+
+
+def feature_stats(values: np.ndarray, feature: dict) -> dict[str, np.ndarray]:
+    """LeRobot's statistics of one feature over an episode's frames: per channel for images (RGB scaled to
+    [0, 1]) and depth, shaped (C, 1, 1); per element, in the feature's shape, for the others."""
+    values = np.asarray(values)
+    if feature["dtype"] == "video":
+        values = values.transpose(0, 3, 1, 2).astype(np.float64) / 255.0  # (N, C, H, W)
+    else:
+        values = values.astype(np.float64).reshape(len(values), *feature["shape"])
+    axes, keep = ((0, 2, 3), True) if values.ndim == 4 else (0, False)
+    stats = {"min": values.min(axes, keepdims=keep), "max": values.max(axes, keepdims=keep),
+             "mean": values.mean(axes, keepdims=keep), "std": values.std(axes, keepdims=keep)}
+    for q in QUANTILES:
+        stats[f"q{round(q * 100):02d}"] = np.quantile(values, q, axis=axes, keepdims=keep)
+    if keep:
+        stats = {k: v[0] for k, v in stats.items()}  # (C, 1, 1)
+    stats["count"] = np.array([len(values)])
+    return stats
+
+
+def aggregate_stats(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Episodes' statistics combined as LeRobot does: exact min, max, mean and std; quantiles weighted by count."""
+    counts = np.array([p["count"][0] for p in parts], dtype=np.float64)
+    weights = counts.reshape(-1, *([1] * parts[0]["mean"].ndim)) / counts.sum()
+    means = np.stack([p["mean"] for p in parts])
+    mean = (weights * means).sum(0)
+    variance = (weights * (np.stack([p["std"] for p in parts]) ** 2 + (means - mean) ** 2)).sum(0)
+    out = {"min": np.min([p["min"] for p in parts], 0), "max": np.max([p["max"] for p in parts], 0),
+           "mean": mean, "std": np.sqrt(variance), "count": np.array([int(counts.sum())])}
+    for key in parts[0]:
+        if key.startswith("q"):
+            out[key] = (weights * np.stack([p[key] for p in parts])).sum(0)
+    return out
+
+
+class _RollingFiles:
+    """Files of one kind (the frames' parquet, one camera's mp4) filled episode after episode; a new file starts
+    when the current one has reached its size limit, as LeRobot's writer does."""
+
+    def __init__(self, root: Path, template: str, limit_mb: float, open_file: Callable[[Path], object],
+                 **keys):
+        self.root, self.template, self.limit, self.open_file, self.keys = root, template, limit_mb * 2**20, open_file, keys
+        self.chunk, self.file, self.handle, self.start = 0, -1, None, 0
+
+    def path(self) -> Path:
+        return self.root / self.template.format(chunk_index=self.chunk, file_index=self.file, **self.keys)
+
+    def current(self, position: int):
+        """The open file for the next episode (position: the frames written before it, over all files)."""
+        if self.handle is None or (self.path().exists() and self.path().stat().st_size >= self.limit):
+            self.close()
+            self.file += 1
+            if self.file == CHUNKS_SIZE:
+                self.chunk, self.file = self.chunk + 1, 0
+            self.path().parent.mkdir(parents=True, exist_ok=True)
+            self.handle, self.start = self.open_file(self.path()), position
+        return self.handle
+
+    def close(self) -> None:
+        if self.handle is not None:
+            self.handle.close()
+            self.handle = None
+
+
+def _stats_columns(stats: dict[str, dict[str, np.ndarray]]) -> dict:
+    return {f"stats/{key}/{name}": value.tolist() for key, feature in stats.items() for name, value in feature.items()}
+
+
+def export_lerobot(data_dir: Path | str, out_dir: Path | str) -> tuple[int, Iterator[int]]:
+    """Check the dataset and `out_dir` (which must not hold anything yet), then return the number of episodes
+    and an iterator that writes them as a LeRobot v3.0 dataset, yielding as each is written; OUT is in place
+    (meta/info.json and all) once it is exhausted."""
+    pandas, pa, pq = _import_writers()
+    import imageio.v2 as imageio
+
+    dataset, rows = Dataset.open(data_dir)
+    config = dataset.meta()["configs"]["episodes"]
+    cameras, size = tuple(config["cameras"]), int(config["image_size"])
+    if size % 2:
+        raise UsageError(f"{data_dir} has {size} px images; h264 in yuv420p needs an even size")
+    out_dir = check_output_dir(out_dir, "export folder")
+    if out_dir.exists() and any(out_dir.iterdir()):
+        raise UsageError(f"export folder {out_dir} is not empty; choose a new one")
+
+    def run() -> Iterator[int]:
+        tmp = out_dir.with_name(f".{out_dir.name}.{os.getpid()}.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        tmp.mkdir(parents=True)
+        try:
+            yield from _write(tmp, dataset, rows, cameras, size, pandas, pa, pq, imageio)
+            if out_dir.exists():
+                out_dir.rmdir()
+            os.replace(tmp, out_dir)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    return len(rows), run()
+
+
+def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas, pa, pq, imageio) -> Iterator[int]:
+    video_keys = [f"observation.images.{c}" for c in cameras]
+    tasks: dict[str, int] = {}
+    features = None
+    schema = None  # the first episode's table's: every later one is cast to it
+    data = _RollingFiles(root, DATA_PATH, DATA_FILE_MB, lambda p: pq.ParquetWriter(p, schema, compression="snappy"))
+    videos = {key: _RollingFiles(root, VIDEO_PATH, VIDEO_FILE_MB, lambda p: imageio.get_writer(
+        p, fps=FPS, codec="libx264", pixelformat="yuv420p", macro_block_size=1, quality=None,
+        output_params=["-crf", "18", "-g", "2"], ffmpeg_log_level="error"), video_key=key) for key in video_keys}
+    episode_rows, episode_stats = [], []
+    total = 0
+    try:
+        for episode_index, row in enumerate(rows):
+            episode = read_episode(dataset.root / row["file"])
+            task_index = tasks.setdefault(episode.instruction, len(tasks))
+            columns = episode_frames(episode, episode_index, total, task_index)
+            n = len(columns["index"])
+            if features is None:
+                features = lerobot_features(cameras, size, columns["observation.joints"].shape[1])
+            stats = {k: feature_stats(v, features[k]) for k, v in columns.items() if features[k]["dtype"] != "string"}
+            meta = {"episode_index": episode_index, "tasks": [episode.instruction], "length": n}
+            table = _table(columns, features, pa, schema)
+            schema = table.schema
+            data.current(total).write_table(table)
+            meta |= {"data/chunk_index": data.chunk, "data/file_index": data.file,
+                     "dataset_from_index": total, "dataset_to_index": total + n}
+            for key in video_keys:
+                writer = videos[key].current(total)
+                for frame in columns[key]:
+                    writer.append_data(frame)
+                start = total - videos[key].start
+                meta |= {f"videos/{key}/chunk_index": videos[key].chunk, f"videos/{key}/file_index": videos[key].file,
+                         f"videos/{key}/from_timestamp": start / FPS, f"videos/{key}/to_timestamp": (start + n) / FPS}
+            meta |= {"meta/episodes/chunk_index": 0, "meta/episodes/file_index": 0,
+                     "variation_id": episode.id, "seed": episode.seed}
+            episode_rows.append(meta | _stats_columns(stats))
+            episode_stats.append(stats)
+            total += n
+            yield episode_index
+    finally:  # an ffmpeg left running would outlive a failed export
+        for files in (data, *videos.values()):
+            files.close()
+
+    path = root / EPISODES_PATH.format(chunk_index=0, file_index=0)
+    path.parent.mkdir(parents=True)
+    pq.write_table(pa.Table.from_pylist(episode_rows), path)
+    pandas.DataFrame({"task_index": list(tasks.values())},
+                     index=pandas.Index(list(tasks), name="task")).to_parquet(root / "meta" / "tasks.parquet")
+    stats = {key: {k: v.tolist() for k, v in aggregate_stats([s[key] for s in episode_stats]).items()}
+             for key in episode_stats[0]}
+    (root / "meta" / "stats.json").write_text(json.dumps(stats, indent=2))
+    info = {"codebase_version": CODEBASE_VERSION, "robot_type": "franka_panda", "total_episodes": len(rows),
+            "total_frames": total, "total_tasks": len(tasks), "chunks_size": CHUNKS_SIZE,
+            "data_files_size_in_mb": DATA_FILE_MB, "video_files_size_in_mb": VIDEO_FILE_MB, "fps": FPS,
+            "splits": {"train": f"0:{len(rows)}"}, "data_path": DATA_PATH, "video_path": VIDEO_PATH,
+            "features": features}
+    (root / "meta" / "info.json").write_text(json.dumps(info, indent=4))
+
+
+def _table(columns: dict[str, np.ndarray], features: dict, pa, schema=None):
+    """The episode's frames as an arrow table: scalars as values, vectors as fixed-size lists, matrices and
+    depth images as nested lists (the storage of Hugging Face datasets' Array2D / Array3D)."""
+    arrays = {}
+    for key, feature in features.items():
+        if feature["dtype"] == "video":
+            continue
+        values = columns[key]
+        if feature["dtype"] == "string":
+            arrays[key] = pa.array(values.tolist(), pa.string())
+        elif feature["shape"] == [1]:
+            arrays[key] = pa.array(values)
+        elif len(feature["shape"]) == 1:
+            arrays[key] = pa.FixedSizeListArray.from_arrays(pa.array(values.reshape(-1)), feature["shape"][0])
+        else:
+            array = pa.array(values.reshape(-1))
+            for length in reversed(feature["shape"]):
+                offsets = np.arange(0, len(array) + 1, length, dtype=np.int32)
+                array = pa.ListArray.from_arrays(pa.array(offsets), array)
+            arrays[key] = array
+    table = pa.table(arrays)
+    return table if schema is None else table.cast(schema)
