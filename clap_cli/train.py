@@ -24,9 +24,11 @@ LR = typer.Option(None, help="peak learning rate")
 VAL_EVERY = typer.Option(None, help="validate every N optimiser steps (0: at the end only)")
 RESUME = typer.Option(False, "--resume", help="continue the run in --out from its last checkpoint")
 DEVICE = typer.Option(None, help="auto | cpu | cuda")
+LOG_WITH = typer.Option(None, help="also log every metrics line to tensorboard | wandb | trackio | mlflow "
+                                   "(through accelerate; RUN/metrics.jsonl stays the record)")
 
 
-def run_training(job, out: Path, optim, resume: bool, title: str) -> None:
+def run_training(job, out: Path, optim, resume: bool, title: str, log_with: str | None = None) -> None:
     from clap_core.training import train
 
     columns = (TextColumn(f"[bold]{title}"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]}"),
@@ -39,7 +41,7 @@ def run_training(job, out: Path, optim, resume: bool, title: str) -> None:
             progress.update(bar, completed=event["step"], total=event["total"], loss=f"{event['loss']:.4f}",
                             rate=f"{event['samples_per_s']:.1f}")
 
-        final = train(job, out, optim, resume=resume, progress=update)
+        final = train(job, out, optim, resume=resume, progress=update, log_with=log_with)
     shown = ", ".join(f"{k.removeprefix('val/')} {v:.4g}" for k, v in final.items() if k.startswith("val/"))
     console.print(f"{out}: model in {out / 'model'}, curves {out / 'curves.png'}, metrics {out / 'metrics.jsonl'}")
     if shown:
@@ -70,6 +72,7 @@ def finetune_planner(
                                                       "parses) | free (strict parsing)"),
     resume: bool = RESUME,
     device: Optional[str] = DEVICE,
+    log_with: Optional[str] = LOG_WITH,
 ):
     """Fine-tune the coarse task planner (Qwen2.5-VL; LoRA from pretrained weights, every weight for the tiny model)."""
     from clap_core.planner.config import resolve_planner_config
@@ -80,7 +83,7 @@ def finetune_planner(
                                  val_every=val_every, device=device, decoding=decoding, no_language_plans=no_language_plans,
                                  no_object_positions=no_object_positions, no_last_step=no_last_step,
                                  no_reason_plan=no_reason_plan, no_reason_objects=no_reason_objects)
-    run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, "planner")
+    run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, "planner", log_with)
 
 
 def train_actor(
@@ -100,6 +103,7 @@ def train_actor(
     val_every: Optional[int] = VAL_EVERY,
     resume: bool = RESUME,
     device: Optional[str] = DEVICE,
+    log_with: Optional[str] = LOG_WITH,
 ):
     """Train the fine-grained action predictor (or, with --baseline rvt2, the RVT-2 baseline)."""
     from clap_core.actor.training import build_job, resolve_actor_config
@@ -108,4 +112,4 @@ def train_actor(
                                steps=steps, epochs=epochs, batch_size=batch_size, lr=lr, val_every=val_every,
                                device=device)
     out = out or Path("runs") / ("rvt2" if cfg.baseline == "rvt2" else "actor")
-    run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, cfg.baseline or "actor")
+    run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, cfg.baseline or "actor", log_with)

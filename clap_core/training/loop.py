@@ -26,6 +26,7 @@ from ..config import config_dict
 from ..files import write_json_atomic
 from ..validation import prepare_output_dir
 from . import run_dir as rd
+from . import trackers
 from .config import OptimConfig
 
 
@@ -97,14 +98,14 @@ def _to_device(batch, device):
     return batch
 
 
-def _accelerator(cfg: OptimConfig):
+def _accelerator(cfg: OptimConfig, **options):
     from accelerate import Accelerator
 
     if cfg.device == "cuda" and not torch.cuda.is_available():
         raise UsageError("--device cuda asked for, but torch sees no CUDA device")
     use_cuda = cfg.device != "cpu" and torch.cuda.is_available()
     bf16 = use_cuda and torch.cuda.is_bf16_supported()
-    return Accelerator(cpu=not use_cuda, mixed_precision="bf16" if bf16 else "no")
+    return Accelerator(cpu=not use_cuda, mixed_precision="bf16" if bf16 else "no", **options)
 
 
 def _loader(dataset, sampler, job, cfg: OptimConfig, epoch: int):
@@ -121,13 +122,15 @@ def validation_loader(dataset, job, cfg: OptimConfig):
 
 
 def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: bool = False,
-          progress: Callable[[dict], None] | None = None) -> dict:
+          progress: Callable[[dict], None] | None = None, log_with: str | None = None) -> dict:
     """Train `job` into `run_dir`; returns the last validation metrics (or the last logged losses).
-    `progress(event)` is called after every optimiser step with step, total, loss, samples_per_s."""
+    `progress(event)` is called after every optimiser step with step, total, loss, samples_per_s.
+    `log_with`: a tracker (`trackers.TRACKERS`) that gets every metrics line too."""
     run_dir = Path(run_dir)
     config = {"kind": job.kind, "job": job.config_dict(), "optim": config_dict(optim)}
     resuming = rd.prepare(run_dir, config, resume)
-    accelerator = _accelerator(optim)
+    log_with = trackers.check_log_with(log_with)
+    accelerator = _accelerator(optim, **trackers.accelerator_options(log_with, run_dir))
     # datasets and model are built before anything is written: a bad dataset or model leaves no run folder
     train_set, val_set = job.train_dataset(), job.val_dataset()
     if len(train_set) == 0:
@@ -160,6 +163,12 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
             rd.truncate_metrics(run_dir, step)
         elif (run_dir / rd.METRICS).exists():
             (run_dir / rd.METRICS).unlink()
+    trackers.start_trackers(accelerator, log_with, run_dir, config)
+
+    def record(row: dict) -> None:  # metrics.jsonl is the record; a tracker gets the same line
+        if accelerator.is_main_process:
+            rd.append_metrics(run_dir, row)
+        accelerator.log({k: v for k, v in row.items() if k != "step"}, step=row["step"])
 
     def save():
         accelerator.wait_for_everyone()
@@ -185,8 +194,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
             metrics = job.validate(unwrapped, _DeviceLoader(validation_loader(val_set, job, optim), accelerator.device))
         unwrapped.train()
         row = {"step": step, **{f"val/{k}": float(v) for k, v in metrics.items()}}
-        if accelerator.is_main_process:
-            rd.append_metrics(run_dir, row)
+        record(row)
         return row
 
     last: dict = {}
@@ -226,8 +234,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
             if progress is not None and accelerator.is_main_process:
                 progress(event)
             if step % optim.log_every == 0 or step == total:
-                if accelerator.is_main_process:
-                    rd.append_metrics(run_dir, {k: v for k, v in event.items() if k != "total"})
+                record({k: v for k, v in event.items() if k != "total"})
                 last = event
             window_loss, window_parts, window_samples, window_start = 0.0, {}, 0, time.perf_counter()
             if (optim.val_every and step % optim.val_every == 0) or step == total:
@@ -236,6 +243,8 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
                 save()
             if step == total:
                 break
+    if log_with:
+        accelerator.end_training()  # closes the tracker's run
     return last
 
 

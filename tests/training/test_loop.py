@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from safetensors.torch import load_file, save_file
@@ -176,3 +178,25 @@ def test_job_config_layers_preset_file_and_flags(tmp_path, monkeypatch):
         resolve_job_config(ToyConfig, "toy", "cpu", user)
     with pytest.raises(UsageError, match="lr must be positive"):
         resolve_job_config(ToyConfig, "toy", "cpu", None, {}, {"lr": -1.0})
+
+
+def test_tensorboard_gets_every_line_of_metrics_jsonl(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=6, val_every=3, save_every=0), log_with="tensorboard")
+    events = EventAccumulator(str(run / "trackers" / "clap-line"))
+    events.Reload()
+    rows = read_metrics(run)
+    for tag in ("loss", "lr", "val/mae"):
+        expected = [(r["step"], r[tag]) for r in rows if tag in r]
+        logged = [(e.step, e.value) for e in events.Scalars(tag)]
+        assert [s for s, _ in logged] == [s for s, _ in expected] and len(expected) >= 2
+        np.testing.assert_allclose([v for _, v in logged], [v for _, v in expected], rtol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["nope", *[n for n in ("wandb", "trackio", "mlflow") if importlib.util.find_spec(n) is None]])
+def test_a_tracker_that_cannot_run_is_a_usage_error_before_anything_is_written(tmp_path, name):
+    with pytest.raises(UsageError, match="unknown tracker" if name == "nope" else f"pip install {name}"):
+        train(LineJob(), tmp_path / "run", OPTIM, log_with=name)
+    assert not (tmp_path / "run").exists()
