@@ -127,3 +127,12 @@ def check_video_path(path: Path | str, option: str = "--render") -> Path:
     check_output_dir(path.parent, f"{option} folder")
     return path
 
+
+def check_ray(address: str | None, workers: int) -> None:
+    """--ray takes a Ray address and replaces --workers (Ray runs a task on every CPU it has)."""
+    if address is None:
+        return
+    if not isinstance(address, str) or not address.strip():
+        raise UsageError("--ray takes a Ray address: local, auto, ray://HEAD:10001 or HEAD:6379")
+    if workers != 1:
+        raise UsageError("--ray and --workers are exclusive: Ray runs a task on every CPU of the cluster")

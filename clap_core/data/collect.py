@@ -15,7 +15,7 @@ from ..parallel import run_jobs
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import select_variations
-from ..validation import check_at_least, check_seed, check_selection, parse_level, prepare_output_dir
+from ..validation import check_at_least, check_ray, check_seed, check_selection, parse_level, prepare_output_dir
 from .dataset import Dataset
 from .episode import episode_filename, write_episode
 from .object_scenes import object_scene_filename, record_object_scene, write_object_scene
@@ -34,6 +34,7 @@ class CollectConfig:
     followup_observations: int = 5
     followup_interval_s: float = 0.05
     object_scenes: int = 0  # > 0: record this many object-position scenes per variation instead of demonstrations
+    ray: str | None = None  # a Ray address (parallel_ray): one task per episode there instead of `workers`
 
     @property
     def kind(self) -> str:
@@ -55,6 +56,7 @@ class CollectConfig:
             check_at_least(name, getattr(self, name), low)
         if not 16 <= self.image_size <= 1024:
             raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
+        check_ray(self.ray, self.workers)
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,12 @@ def collect(out_dir: Path, config: CollectConfig, on_damaged: Callable[[str, str
 
     def run() -> Iterator[EpisodeOutcome]:
         args = [(str(out_dir), v, s, config) for v, s in jobs]
-        for outcome, row in run_jobs(_collect_one, args, config.workers):
+        if config.ray is None:
+            results = run_jobs(_collect_one, args, config.workers)
+        else:
+            from ..parallel_ray import run_tasks
+            results = run_tasks(_collect_one, args, config.ray)
+        for outcome, row in results:
             if outcome.success:
                 dataset.add(config.kind, row)
             else:

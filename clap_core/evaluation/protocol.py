@@ -17,7 +17,7 @@ from typing import Callable, Iterator
 from ..config import config_dict
 from ..errors import UsageError
 from ..files import append_jsonl, read_jsonl
-from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
+from ..validation import check_at_least, check_ray, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
 from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy
@@ -29,6 +29,9 @@ from .episode import EpisodeResult, run_episode
 from .video import VideoRecorder
 
 RESULTS, CONFIG = "results.jsonl", "config.json"
+# Ray tasks of a policy on CUDA share a GPU four ways, each with its own copy of the models (as `--workers 4
+# --device cuda` does on one machine)
+RAY_GPU_SHARE = 0.25
 # settings that must match for a results folder to be resumed: the same policy, checkpoints and protocol
 SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "episodes", "max_steps", "image_size")
 
@@ -50,6 +53,7 @@ class EvalConfig:
     checkpoint: str | None = None
     device: str = "cpu"  # where the policy's models run: cpu | cuda
     decoding: str = "grammar"  # the planner's: grammar (every answer parses) | free (strict parsing)
+    ray: str | None = None  # a Ray address (parallel_ray): one task per (seed, variation) there instead of `workers`
 
     def __post_init__(self):
         object.__setattr__(self, "tasks", tuple(self.tasks))
@@ -70,6 +74,7 @@ class EvalConfig:
         if self.device not in ("cpu", "cuda"):
             raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
         check_decoding(self.decoding)
+        check_ray(self.ray, self.workers)
 
     def policy_options(self) -> dict:
         return {"planner": self.planner, "actor": self.actor, "checkpoint": self.checkpoint}
@@ -91,22 +96,50 @@ class EpisodeJob:
     video: str | None  # path of the mp4 to keep, if any
 
 
-_worker_policy: Policy | None = None
+_worker_policy: tuple[tuple, Policy] | None = None  # (what it was built from, the policy): one per worker
+
+
+def _policy(config: EvalConfig, policy_factory) -> Policy:
+    """The worker's policy, built on its first job; a worker that serves another evaluation (a Ray worker
+    is reused across tasks) builds that one's."""
+    global _worker_policy
+    key = (policy_factory, config.policy, config.device, config.decoding, tuple(config.policy_options().items()))
+    if _worker_policy is None or _worker_policy[0] != key:
+        _worker_policy = key, policy_factory() if policy_factory else make_policy(
+            config.policy, device=config.device, decoding=config.decoding, **config.policy_options())
+    return _worker_policy[1]
 
 
 def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
-    global _worker_policy
     job, config, policy_factory = args
-    if _worker_policy is None:
-        _worker_policy = policy_factory() if policy_factory else make_policy(
-            config.policy, device=config.device, decoding=config.decoding, **config.policy_options())
+    policy = _policy(config, policy_factory)
     env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
-    video = VideoRecorder(env, size=min(config.image_size, 256), panel=_worker_policy.video_panel) if job.video else None
-    result = run_episode(env, _worker_policy, scene_seed(job.seed, job.episode), config.max_steps,
+    video = VideoRecorder(env, size=min(config.image_size, 256), panel=policy.video_panel) if job.video else None
+    result = run_episode(env, policy, scene_seed(job.seed, job.episode), config.max_steps,
                          after_reset=video.attach if video else None)
     if video:
         video.write(Path(job.video))
     return job, result
+
+
+def _run_unit(args) -> list[tuple[EpisodeJob, EpisodeResult]]:
+    """The episodes of one (seed, variation): a Ray task."""
+    jobs, config, policy_factory = args
+    return [_run_job((job, config, policy_factory)) for job in jobs]
+
+
+def _episode_results(jobs: list[EpisodeJob], config: EvalConfig, policy_factory) -> Iterator[tuple[EpisodeJob, EpisodeResult]]:
+    """(job, result) as episodes finish: in worker processes, or by (seed, variation) on Ray."""
+    if config.ray is None:
+        yield from run_jobs(_run_job, [(job, config, policy_factory) for job in jobs], config.workers)
+        return
+    from ..parallel_ray import run_tasks
+    units: dict[tuple[str, int], list[EpisodeJob]] = {}
+    for job in jobs:
+        units.setdefault((job.variation, job.seed), []).append(job)
+    gpus = RAY_GPU_SHARE if config.device == "cuda" else 0
+    for results in run_tasks(_run_unit, [(unit, config, policy_factory) for unit in units.values()], config.ray, gpus):
+        yield from results
 
 
 def _reset_worker_policy():
@@ -144,7 +177,7 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
         pending: dict[tuple[str, int], list[EpisodeResult]] = {}
         if config.workers == 1:
             _reset_worker_policy()  # this process's cached policy may be another run's
-        for job, result in run_jobs(_run_job, [(job, config, policy_factory) for job in jobs], config.workers):
+        for job, result in _episode_results(jobs, config, policy_factory):
             unit = pending.setdefault((job.variation, job.seed), [])
             unit.append(result)
             row = None

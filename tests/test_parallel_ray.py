@@ -1,0 +1,71 @@
+"""`evaluate --ray` on a local Ray cluster of 2 CPUs: the multiprocessing run's results, also when a worker
+is killed mid-unit (Ray reruns its task)."""
+
+import functools
+import os
+import signal
+import sys
+from pathlib import Path
+
+import pytest
+import ray
+from ray import cloudpickle
+
+from clap_core.evaluation.protocol import EvalConfig, evaluate, read_results
+from clap_core.evaluation.summary import write_summary
+from clap_core.policy.expert import ExpertPolicy
+
+SMALL = dict(tasks=("push_button+0",), seeds=(200, 300), episodes=2, image_size=32)
+
+
+class KilledOnce(ExpertPolicy):
+    """The expert; the first worker process that resets it is killed outright (SIGKILL, as the OOM killer or a
+    lost node would), leaving `marker` behind so that the rerun lives."""
+
+    def __init__(self, marker: str):
+        super().__init__()
+        self.marker = Path(marker)
+
+    def reset(self, env):
+        super().reset(env)
+        if not self.marker.exists():
+            self.marker.write_text(str(os.getpid()))
+            os.kill(os.getpid(), signal.SIGKILL)
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])  # workers cannot import this test module
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def multiprocessing_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("multiprocessing")
+    list(evaluate(out, EvalConfig(**SMALL, workers=2))[1])
+    return out
+
+
+def outcomes(out: Path) -> list[dict]:
+    """results.jsonl without the wall times, in (variation, seed) order."""
+    rows = sorted(read_results(out), key=lambda r: (r["variation_id"], r["seed"]))
+    return [r | {"episode_records": [{k: v for k, v in e.items() if k != "wall_time_s"} for e in r["episode_records"]]}
+            for r in rows]
+
+
+def test_ray_evaluation_equals_the_multiprocessing_run(local_ray, multiprocessing_run, tmp_path):
+    total, results = evaluate(tmp_path, EvalConfig(**SMALL, ray="local"))
+    assert total == 4 and len(list(results)) == 4
+    assert outcomes(tmp_path) == outcomes(multiprocessing_run)
+    assert write_summary(tmp_path) == write_summary(multiprocessing_run)
+
+
+def test_a_killed_workers_unit_is_rerun(local_ray, multiprocessing_run, tmp_path):
+    marker = tmp_path / "killed"
+    _, results = evaluate(tmp_path / "eval", EvalConfig(**SMALL, ray="local"),
+                          policy_factory=functools.partial(KilledOnce, str(marker)))
+    list(results)
+    assert marker.exists()  # a worker did die
+    assert outcomes(tmp_path / "eval") == outcomes(multiprocessing_run)
