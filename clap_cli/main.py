@@ -90,6 +90,8 @@ DECODING_HELP = ("clap: the planner's decoding: grammar (constrained to the answ
                  "| free (plain generation, strict parsing: measures the raw parse rate)")
 LEVEL_HELP = f"GemBench level: {LEVEL_FORMS} (default train); exclusive with --tasks"
 TASKS_HELP = "variations or task names, comma separated; exclusive with --level"
+RAY_HELP = ("run the units as Ray tasks at this Ray address instead of --workers: local (a Ray on this machine), "
+            "auto (the cluster this machine joined with `ray start`), ray://HEAD:10001 (Ray Client)")
 
 
 class EpisodesPerMinute(ProgressColumn):
@@ -131,6 +133,7 @@ def collect(
     image_size: Optional[int] = typer.Option(None, help="camera resolution in pixels (default 256)"),
     followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
     object_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes per variation instead of demonstrations"),
+    ray: Optional[str] = typer.Option(None, help=RAY_HELP + "; the folder must be one every node mounts"),
     config: Optional[Path] = typer.Option(None, help="YAML file with CollectConfig fields; flags override it"),
 ):
     """Record expert demonstrations (successful episodes only), or object-position scenes, into a dataset folder."""
@@ -140,7 +143,7 @@ def collect(
     cfg = resolve_config(CollectConfig, config, level=level, tasks=parse_names(tasks),
                          episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
                          image_size=image_size, followup_observations=followup_observations,
-                         object_scenes=object_scenes)
+                         object_scenes=object_scenes, ray=ray)
     def report_damaged(file: str, why: str) -> None:
         console.print(Text.assemble(("damaged ", "yellow"), f"{file}: {why}; recording it again"), soft_wrap=True)
 
@@ -222,6 +225,34 @@ def rollout(
     env.close()
 
 
+EXPORT_FORMATS = ("lerobot",)
+
+
+@app.command()
+@user_errors
+def export(
+    data_dir: Path = typer.Argument(..., help="dataset folder written by `clap collect`"),
+    out: Path = typer.Argument(..., help="new folder for the exported dataset (must not hold anything)"),
+    format: str = typer.Option("lerobot", "--format", help="lerobot: a LeRobot dataset, format v3.0 (parquet "
+                                                         "frames, an mp4 per camera, meta/)"),
+):
+    """Export a dataset's expert episodes for other frameworks' loaders."""
+    import json
+
+    from clap_core.data.lerobot_format import export_lerobot
+
+    if format not in EXPORT_FORMATS:
+        raise UsageError(f"unknown export format {format!r}; available: {', '.join(EXPORT_FORMATS)}")
+    total, written = export_lerobot(data_dir, out)
+    with progress_bar() as progress:
+        bar = progress.add_task("export", total=total, status="")
+        for _ in written:
+            progress.update(bar, advance=1)
+    info = json.loads((out / "meta" / "info.json").read_text())
+    console.print(f"{out}: LeRobot dataset {info['codebase_version']}, {info['total_episodes']} episodes, "
+                  f"{info['total_frames']} frames, {info['total_tasks']} tasks", soft_wrap=True)
+
+
 app.command("finetune-planner")(user_errors(train_commands.finetune_planner))
 app.command("train-actor")(user_errors(train_commands.train_actor))
 
@@ -241,6 +272,7 @@ def evaluate(
     episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20)"),
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
+    ray: Optional[str] = typer.Option(None, help=RAY_HELP + "; one task per (seed, variation)"),
     videos: Optional[int] = typer.Option(None, help="keep mp4s of the first K episodes per variation"),
     image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default 256)"),
     out: Optional[Path] = typer.Option(None, help="results folder (default runs/eval/POLICY-LEVEL); resumed if it exists"),
@@ -254,7 +286,7 @@ def evaluate(
     cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
                          seeds=parse_seed_list(seeds), episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
                          image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device,
-                         decoding=decoding)
+                         decoding=decoding, ray=ray)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
     total, results = run_evaluate(out, cfg)
     done = succeeded = 0

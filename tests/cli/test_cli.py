@@ -82,6 +82,11 @@ BAD_INVOCATIONS = [
     (["rollout", "--task", "push_button+0", "--seed", "x"], 2, "Invalid value for '--seed'"),
     (["rollout"], 2, "Missing option '--task'"),
     (["collect", "{tmp}/ds", "--bogus"], 2, "No such option: --bogus"),
+    (["evaluate", "--tasks", "push_button+0", "--ray", "local", "--workers", "2"], 2, "--ray and --workers are exclusive"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--ray", "local", "--workers", "2"], 2,
+     "--ray and --workers are exclusive"),
+    (["export", "{tmp}/missing", "{tmp}/out"], 2, "dataset folder"),
+    (["export", "{tmp}", "{tmp}/out", "--format", "rlds"], 2, "unknown export format 'rlds'"),
 ]
 
 
