@@ -17,7 +17,7 @@ runner = CliRunner()
 def test_help_lists_every_subcommand():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for name in ("tasks", "collect", "finetune-planner", "train-actor", "evaluate", "rollout"):
+    for name in ("tasks", "collect", "export", "finetune-planner", "train-actor", "evaluate", "rollout"):
         assert name in result.output
 
 
