@@ -17,7 +17,7 @@ from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import select_variations
-from ..validation import check_at_least, check_seed, check_selection, parse_level, prepare_output_dir
+from ..validation import check_at_least, check_ray, check_seed, check_selection, parse_level, prepare_output_dir
 from .dataset import Dataset
 from .episode import episode_filename, write_episode
 from .object_scenes import object_scene_filename, record_object_scene, write_object_scene
@@ -37,6 +37,7 @@ class CollectConfig:
     followup_interval_s: float = 0.05
     object_scenes: int = 0  # > 0: record this many object-position scenes per variation instead of demonstrations
     library_scenes: int = 0  # > 0: record this many object-position scenes of the object library (the grounding corpus)
+    ray: str | None = None  # a Ray address (parallel_ray): one task per episode there instead of `workers`
 
     @property
     def kind(self) -> str:
@@ -64,6 +65,7 @@ class CollectConfig:
             raise UsageError("library_scenes records the object library's own scenes: it takes no tasks and no object_scenes")
         if not 16 <= self.image_size <= 1024:
             raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
+        check_ray(self.ray, self.workers)
 
 
 @dataclass(frozen=True)
@@ -120,7 +122,12 @@ def collect(out_dir: Path, config: CollectConfig, on_damaged: Callable[[str, str
 
     def run() -> Iterator[EpisodeOutcome]:
         args = [(str(out_dir), v, s, config) for v, s in jobs]
-        for outcome, row in run_jobs(_collect_one, args, config.workers):
+        if config.ray is None:
+            results = run_jobs(_collect_one, args, config.workers)
+        else:
+            from ..parallel_ray import run_tasks
+            results = run_tasks(_collect_one, args, config.ray)
+        for outcome, row in results:
             if outcome.success:
                 dataset.add(config.kind, row)
             else:

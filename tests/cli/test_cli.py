@@ -17,7 +17,7 @@ runner = CliRunner()
 def test_help_lists_every_subcommand():
     result = runner.invoke(app, ["--help"])
     assert result.exit_code == 0
-    for name in ("tasks", "collect", "finetune-planner", "train-actor", "evaluate", "rollout"):
+    for name in ("tasks", "collect", "export", "finetune-planner", "train-actor", "evaluate", "rollout"):
         assert name in result.output
 
 
@@ -84,6 +84,11 @@ BAD_INVOCATIONS = [
     (["rollout", "--task", "push_button+0", "--seed", "x"], 2, "Invalid value for '--seed'"),
     (["rollout"], 2, "Missing option '--task'"),
     (["collect", "{tmp}/ds", "--bogus"], 2, "No such option: --bogus"),
+    (["evaluate", "--tasks", "push_button+0", "--ray", "local", "--workers", "2"], 2, "--ray and --workers are exclusive"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--ray", "local", "--workers", "2"], 2,
+     "--ray and --workers are exclusive"),
+    (["export", "{tmp}/missing", "{tmp}/out"], 2, "dataset folder"),
+    (["export", "{tmp}", "{tmp}/out", "--format", "rlds"], 2, "unknown export format 'rlds'"),
 ]
 
 
