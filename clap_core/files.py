@@ -1,22 +1,39 @@
 """The few file operations every part writes results with: atomic JSON files and append-only JSON lines.
 
-An append that is interrupted leaves at most a partial last line, which `read_jsonl` drops (the record is
-written again by the resumed run); a bad line anywhere else is corruption and an error naming the file."""
+An append that is interrupted leaves at most a torn last line (the bytes after the last newline). Readers
+skip it; the writer of a folder cuts it off (`repair_jsonl`) before it appends, so the next line never lands
+on the torn one and the record is written again by the resumed run. A bad line anywhere else is corruption
+and an error naming the file. A write that fails (a full disk, a folder taken away) is a ClapError naming
+the file, not a traceback."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
 
-from .errors import CorruptDataError
+from .errors import ClapError, CorruptDataError
+
+
+@contextlib.contextmanager
+def writing(path: Path):
+    """OSError while writing `path` -> ClapError("could not write PATH: why"), one line for the user."""
+    try:
+        yield
+    except OSError as e:
+        raise ClapError(f"could not write {path}: {e.strerror or e}") from None
 
 
 def write_json_atomic(path: Path, obj) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(obj, indent=2))
-    os.replace(tmp, path)
+    try:
+        with writing(path):
+            tmp.write_text(json.dumps(obj, indent=2))
+            os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def read_jsonl(path: Path) -> list[dict]:
@@ -29,18 +46,60 @@ def read_jsonl(path: Path) -> list[dict]:
         if not line.strip():
             continue
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except json.JSONDecodeError:
             if n == len(lines):
                 break
             raise CorruptDataError(f"{path} line {n} is not valid JSON") from None
+        if not isinstance(row, dict):
+            raise CorruptDataError(f"{path} line {n} is not a JSON object")
+        rows.append(row)
     return rows
 
 
+def _torn_tail(f) -> int | None:
+    """Where the torn last line of an open binary file starts (None when it ends with a newline or is empty)."""
+    size = os.fstat(f.fileno()).st_size
+    if size == 0:  # also a character device such as /dev/full
+        return None
+    f.seek(size - 1)
+    if f.read(1) == b"\n":
+        return None
+    block = 1 << 16
+    position = size
+    while position > 0:  # the last newline, read backwards a block at a time
+        start = max(0, position - block)
+        f.seek(start)
+        found = f.read(position - start).rfind(b"\n")
+        if found >= 0:
+            return start + found + 1
+        position = start
+    return 0
+
+
+def repair_jsonl(path: Path) -> str | None:
+    """Cut off a torn last line (an interrupted append); what was cut, to report once, or None. For the
+    folder's writer, before its first append."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    with writing(path), open(path, "r+b") as f:
+        start = _torn_tail(f)
+        if start is None:
+            return None
+        f.truncate(start)
+    return f"{path.name}: a torn last line (an interrupted write) was cut off; its record is made again"
+
+
 def append_jsonl(path: Path, row: dict, sync: bool = True) -> None:
-    """One line, flushed (and fsynced unless `sync` is False: frequent, cheap-to-lose lines like losses)."""
-    with open(path, "a") as f:
-        f.write(json.dumps(row) + "\n")
+    """One line, flushed (and fsynced unless `sync` is False: frequent, cheap-to-lose lines like losses).
+    A torn last line left by an earlier interrupted append is cut off first, never appended to."""
+    path = Path(path)
+    with writing(path), open(path, "a+b") as f:  # reads anywhere, writes at the end
+        start = _torn_tail(f)
+        if start is not None:
+            f.truncate(start)
+        f.write((json.dumps(row) + "\n").encode())
         f.flush()
         if sync:
             os.fsync(f.fileno())

@@ -7,7 +7,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, TypeVar
 
-from ..config import read_yaml
+from ..config import read_yaml, typed_values
 from ..errors import UsageError
 
 C = TypeVar("C")
@@ -77,8 +77,11 @@ def preset_path(kind: str, preset: str) -> Path:
     return path
 
 
-def _build(cls: type[C], values: dict[str, Any], where: str) -> C:
-    """A dataclass from a mapping, nested dataclass fields from nested mappings; unknown keys are an error."""
+def _build(cls: type[C], values: dict[str, Any], where: str, origins: dict[str, str] | None = None,
+           prefix: str = "") -> C:
+    """A dataclass from a mapping, nested dataclass fields from nested mappings, each value typed by its
+    field's annotation (`origins`: dotted field name -> the file or flags it came from, for the errors);
+    unknown keys are an error."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - set(fields))
     if unknown:
@@ -87,8 +90,9 @@ def _build(cls: type[C], values: dict[str, Any], where: str) -> C:
     for name, value in values.items():
         nested_cls = _dataclass_type(cls, name)
         if nested_cls is not None and isinstance(value, dict):
-            value = _build(nested_cls, value, f"{where}.{name}")
+            value = _build(nested_cls, value, f"{where}.{name}", origins, f"{prefix}{name}.")
         kwargs[name] = value
+    kwargs = typed_values(cls, kwargs, origins, prefix)
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as e:
@@ -105,10 +109,17 @@ def _dataclass_type(cls, name: str):
     return None
 
 
-def _merge(base: dict, update: dict) -> dict:
+def _merge(base: dict, update: dict, origins: dict[str, str] | None = None, source: str = "", prefix: str = "") -> dict:
+    """`update` over `base`, nested mappings merged; `origins` records the source of each value set."""
     out = dict(base)
     for key, value in update.items():
-        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+        if isinstance(value, dict):
+            under = out.get(key)
+            out[key] = _merge(under if isinstance(under, dict) else {}, value, origins, source, f"{prefix}{key}.")
+        else:
+            out[key] = value
+        if origins is not None:
+            origins[prefix + key] = source
     return out
 
 
@@ -117,19 +128,21 @@ def resolve_job_config(cls: type[C], kind: str, preset: str | None = "cpu", conf
     """Defaults, then the preset's YAML, then the user's YAML, then every override that is not None (the
     command line); `optim:` sections and `optim_overrides` go to the nested OptimConfig."""
     values: dict[str, Any] = {}
+    origins: dict[str, str] = {}
     if preset is not None:
-        values = _merge(values, read_yaml(preset_path(kind, preset)))
+        path = preset_path(kind, preset)
+        values = _merge(values, read_yaml(path), origins, str(path))
     if config is not None:
-        values = _merge(values, read_yaml(config))
-    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None})
+        values = _merge(values, read_yaml(config), origins, str(config))
+    values = _merge(values, {k: v for k, v in (overrides or {}).items() if v is not None}, origins, "the command line")
     optim = {k: v for k, v in (optim_overrides or {}).items() if v is not None}
     if "steps" in optim:  # an explicit step count replaces the preset's epochs, and the other way round
         optim.setdefault("epochs", None)
     elif "epochs" in optim:
         optim["steps"] = None
     if optim:
-        values["optim"] = _merge(values.get("optim", {}), optim)
-    return _build(cls, values, f"{kind} config")
+        values["optim"] = _merge(values.get("optim", {}), optim, origins, "the command line", "optim.")
+    return _build(cls, values, f"{kind} config", origins)
 
 
 def from_plain(cls: type[C], values: dict) -> C:
