@@ -36,6 +36,18 @@ def write_json_atomic(path: Path, obj) -> None:
         tmp.unlink(missing_ok=True)
 
 
+def write_jsonl_atomic(path: Path, rows: list[dict]) -> None:
+    """Rewrite a JSON-lines file whole (a temporary file renamed over it)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with writing(path):
+            tmp.write_text("".join(json.dumps(row) + "\n" for row in rows))
+            os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def read_jsonl(path: Path) -> list[dict]:
     path = Path(path)
     if not path.exists():
@@ -78,8 +90,8 @@ def _torn_tail(f) -> int | None:
 
 
 def repair_jsonl(path: Path) -> str | None:
-    """Cut off a torn last line (an interrupted append); what was cut, to report once, or None. For the
-    folder's writer, before its first append."""
+    """Cut off a torn last line (an interrupted append); why the file changed, to report once, or None.
+    For the folder's writer, before its first append."""
     path = Path(path)
     if not path.is_file():
         return None
@@ -88,7 +100,7 @@ def repair_jsonl(path: Path) -> str | None:
         if start is None:
             return None
         f.truncate(start)
-    return f"{path.name}: a torn last line (an interrupted write) was cut off; its record is made again"
+    return "a torn last line (an interrupted write) was cut off"
 
 
 def append_jsonl(path: Path, row: dict, sync: bool = True) -> None:

@@ -1,7 +1,9 @@
 """`clap collect`: expert demonstrations of the chosen variations (or, with `object_scenes`, object-position
 scenes), several worker processes each with its own PyBullet client. Rerunning the same command resumes:
 settled (variation, seed) pairs are skipped, after a check of the kept records' files: a damaged one
-(missing, truncated, unreadable) is reported by name, dropped from the index and recorded again."""
+(missing, truncated, unreadable) is reported by name, dropped from the index and recorded again, as is
+the record whose index line an interruption tore. The collector holds the dataset folder's lock
+(clap_core.folder_lock) from its first write to its last: a second collector on the folder is refused."""
 
 from __future__ import annotations
 
@@ -11,6 +13,7 @@ from typing import Callable, Iterator
 
 from ..config import config_dict
 from ..errors import SceneError, UsageError
+from ..folder_lock import FolderLock
 from ..parallel import run_jobs
 from ..sim.cameras import CAMERA_NAMES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
@@ -101,20 +104,34 @@ def collect(out_dir: Path, config: CollectConfig, on_damaged: Callable[[str, str
     finish (each is on disk and in the index when yielded). Kept records found damaged are queued again,
     each reported to `on_damaged(file, why)` first."""
     variations = select_variations(config.level, config.tasks)  # validate names before touching the disk
-    prepare_output_dir(out_dir, "dataset folder")
-    dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
-    for file, why in dataset.drop_damaged(config.kind):
-        if on_damaged is not None:
-            on_damaged(file, why)
-    jobs = plan_jobs(dataset, config)
+    lock = FolderLock(prepare_output_dir(out_dir, "dataset folder"), "dataset folder").acquire()
+    try:
+        report = on_damaged or (lambda file, why: None)
+        for file, why in Dataset(out_dir).repair():
+            report(file, why)
+        dataset = Dataset.create(out_dir, config.kind, config_dict(config) | {"variations": variations})
+        for file, why in dataset.drop_damaged(config.kind):
+            report(file, why)
+        jobs = plan_jobs(dataset, config)
+    except BaseException:
+        lock.release()
+        raise
 
     def run() -> Iterator[EpisodeOutcome]:
         args = [(str(out_dir), v, s, config) for v, s in jobs]
-        for outcome, row in run_jobs(_collect_one, args, config.workers):
-            if outcome.success:
-                dataset.add(config.kind, row)
-            else:
-                dataset.add_failure(config.kind, outcome.variation, outcome.seed, outcome.reason)
-            yield outcome
+        try:
+            for outcome, row in run_jobs(_collect_one, args, config.workers, describe=_describe):
+                if outcome.success:
+                    dataset.add(config.kind, row)
+                else:
+                    dataset.add_failure(config.kind, outcome.variation, outcome.seed, outcome.reason)
+                yield outcome
+        finally:
+            lock.release()
 
     return len(jobs), run()
+
+
+def _describe(args) -> str:
+    _, variation, seed, _ = args
+    return f"{variation} seed {seed}"

@@ -4,17 +4,19 @@
     episodes.jsonl         one line per kept expert episode          (files under episodes/, with their size)
     failed.jsonl           seeds that gave no record (expert failure, unbuildable scene), with the kind and reason
     object_scenes.jsonl    one line per object-position scene        (files under object_scenes/)
+
+A folder may come from someone else: an index row's "file" must name a file inside the folder (relative,
+no `..`, no symlink out of it); any other row is corruption, refused before anything is read or removed.
 """
 
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Iterator
 
 from ..errors import CorruptDataError, UsageError
-from ..files import append_jsonl, read_jsonl, write_json_atomic
+from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic, write_jsonl_atomic
 from .archive import FORMAT_VERSION, read_archive
 from .episode import Episode, episode_filename, read_episode
 from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
@@ -77,7 +79,33 @@ class Dataset:
         return meta
 
     def index(self, kind: str = "episodes") -> list[dict]:
-        return read_jsonl(self.root / INDEX[kind])
+        """The index rows of `kind`, each checked to name a file inside the dataset (see `path`)."""
+        path = self.root / INDEX[kind]
+        rows = read_jsonl(path)
+        for n, row in enumerate(rows, 1):
+            missing = [key for key in ("id", "seed") if key not in row]
+            if missing:
+                raise CorruptDataError(f"{path} row {n} has no {', '.join(missing)}: the index is damaged")
+            self.path(row, f"{path} row {n}")
+        return rows
+
+    def repair(self) -> list[tuple[str, str]]:
+        """Cut the torn last line an interrupted writer left in any index or failure list (see
+        clap_core.files); for the folder's writer, before it appends. (file, why) for each file cut."""
+        return [(name, why) for name in (*INDEX.values(), FAILED) if (why := repair_jsonl(self.root / name))]
+
+    def path(self, row: dict, where: str = "an index row") -> Path:
+        """The file of an index row, inside the dataset; a row that names none, or names a path out of the
+        folder (absolute, `..`, through a symlink that leaves it), is a CorruptDataError."""
+        name = row.get("file")
+        if not isinstance(name, str) or not name:
+            raise CorruptDataError(f"{where} has no \"file\" (the record's file name): the index is damaged")
+        relative = Path(name)
+        inside = self.root.resolve()
+        if relative.is_absolute() or ".." in relative.parts or not (inside / relative).resolve().is_relative_to(inside):
+            raise CorruptDataError(f"{where} names {name!r}, which is not a file inside the dataset {self.root}: "
+                                   "refused (a dataset's index only names its own files)")
+        return self.root / relative
 
     def failures(self, kind: str = "episodes") -> list[dict]:
         return [r for r in read_jsonl(self.root / FAILED) if r.get("kind", "episodes") == kind]
@@ -94,7 +122,7 @@ class Dataset:
         written with (truncated or appended to), or no readable archive (its directory or header is
         damaged). Cheap: nothing is decompressed but the header; damage inside an array with the size
         intact shows when the array is read, as a CorruptDataError naming the file."""
-        path = self.root / row["file"]
+        path = self.path(row)
         if not path.exists():
             return "missing"
         size = path.stat().st_size
@@ -113,12 +141,9 @@ class Dataset:
         damaged = [(row, why) for row in rows if (why := self.damage(row, kind)) is not None]
         if damaged:
             bad = {row["file"] for row, _ in damaged}
-            lines = "".join(json.dumps(row) + "\n" for row in rows if row["file"] not in bad)
-            tmp = self.root / f".{INDEX[kind]}.{os.getpid()}.tmp"
-            tmp.write_text(lines)
-            os.replace(tmp, self.root / INDEX[kind])
-            for name in bad:
-                (self.root / name).unlink(missing_ok=True)
+            write_jsonl_atomic(self.root / INDEX[kind], [row for row in rows if row["file"] not in bad])
+            for row, _ in damaged:
+                self.path(row).unlink(missing_ok=True)
         return [(row["file"], why) for row, why in damaged]
 
     @staticmethod
@@ -147,9 +172,9 @@ class Dataset:
     def episodes(self) -> Iterator[Episode]:
         self.meta()
         for row in self.index():
-            yield read_episode(self.root / row["file"])
+            yield read_episode(self.path(row))
 
     def object_scenes(self) -> Iterator[ObjectScene]:
         self.meta()
         for row in self.index("object_scenes"):
-            yield read_object_scene(self.root / row["file"])
+            yield read_object_scene(self.path(row))

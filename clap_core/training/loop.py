@@ -8,6 +8,10 @@ validation, checkpoints and resume.
 Resume is exact: the batches of epoch e are a permutation seeded by (seed, e), a checkpoint sits on an
 optimiser-step boundary and holds the optimiser, scheduler and torch RNG states, and a resumed run skips the
 micro-batches already seen. Validation runs under a forked RNG, so it never changes what training draws.
+
+The run holds its folder's lock (clap_core.folder_lock) from the first write to the end (on several
+processes, the main one): a second run into the same folder is refused, and only the holder repairs an
+interrupted checkpoint swap.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import torch
 from ..errors import ClapError, UsageError
 from ..config import config_dict
 from ..files import write_json_atomic
+from ..folder_lock import FolderLock
 from ..validation import prepare_output_dir
 from . import run_dir as rd
 from .config import OptimConfig
@@ -125,9 +130,22 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
     """Train `job` into `run_dir`; returns the last validation metrics (or the last logged losses).
     `progress(event)` is called after every optimiser step with step, total, loss, samples_per_s."""
     run_dir = Path(run_dir)
+    accelerator = _accelerator(optim)
+    lock = FolderLock(run_dir, "run folder")
+    try:
+        if accelerator.is_main_process and run_dir.is_dir():
+            lock.acquire()
+            rd.recover(run_dir)
+        accelerator.wait_for_everyone()
+        return _train(job, run_dir, optim, resume, progress, accelerator, lock)
+    finally:
+        lock.release()
+
+
+def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, progress, accelerator,
+           lock: FolderLock) -> dict:
     config = {"kind": job.kind, "job": job.config_dict(), "optim": config_dict(optim)}
     resuming = rd.prepare(run_dir, config, resume)
-    accelerator = _accelerator(optim)
     # datasets and model are built before anything is written: a bad dataset or model leaves no run folder
     train_set, val_set = job.train_dataset(), job.val_dataset()
     if len(train_set) == 0:
@@ -144,7 +162,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
         optimizer, lambda s: lr_factor(s, total, optim.warmup_steps, optim.min_lr_ratio))
     step = 0
     if resuming:
-        state = torch.load(rd.model_dir(run_dir) / rd.STATE, weights_only=False)
+        state = rd.read_state(rd.model_dir(run_dir))
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         torch.set_rng_state(state["torch_rng"])
@@ -155,6 +173,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
 
     if accelerator.is_main_process:
         prepare_output_dir(run_dir, "run folder")
+        lock.acquire()  # a new folder: taken as it is created (another run that made it first refuses this one)
         write_json_atomic(run_dir / rd.CONFIG, config)
         if resuming:
             rd.truncate_metrics(run_dir, step)

@@ -8,18 +8,25 @@
 
 A checkpoint is written whole into RUN/.model.tmp and swapped in by renames; a run killed mid-swap leaves the
 previous checkpoint in RUN/.model.old, which `recover` puts back. So RUN/model either loads as one consistent
-checkpoint or does not exist.
+checkpoint or does not exist. Only the training run that holds the folder's lock (clap_core.folder_lock)
+recovers; readers (rollout, evaluate, a planner or actor loaded for inference) change nothing in the folder:
+they read RUN/model, or RUN/.model.old while a swap is under way.
+
+training_state.pt is read with torch's weights_only loader: tensors and plain containers, never pickled
+code, since a run folder may come from someone else.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import pickle
 import shutil
+import zipfile
 from pathlib import Path
 
-from ..errors import ClapError, UsageError
-from ..files import append_jsonl, read_jsonl
+from ..errors import ClapError, CorruptDataError, UsageError
+from ..files import append_jsonl, read_jsonl, writing, write_jsonl_atomic
 from ..validation import check_output_dir
 
 CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
@@ -27,7 +34,8 @@ _TMP, _OLD = ".model.tmp", ".model.old"
 
 
 def recover(run_dir: Path) -> None:
-    """Undo an interrupted checkpoint swap: the old checkpoint comes back, a partial new one is dropped."""
+    """Undo an interrupted checkpoint swap: the old checkpoint comes back, a partial new one is dropped.
+    For the holder of the folder's lock only."""
     run_dir = Path(run_dir)
     if not (run_dir / MODEL).exists() and (run_dir / _OLD).exists():
         os.replace(run_dir / _OLD, run_dir / MODEL)
@@ -41,12 +49,32 @@ def model_dir(run_dir: Path | str) -> Path:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise UsageError(f"{run_dir} does not exist")
-    if os.access(run_dir, os.W_OK):
-        recover(run_dir)
-    if not (run_dir / MODEL).is_dir():
-        raise UsageError(f"{run_dir} holds no trained model (no {MODEL}/): is it a run folder of "
-                         "`clap finetune-planner` or `clap train-actor`?")
-    return run_dir / MODEL
+    for name in (MODEL, _OLD):  # _OLD: the last whole checkpoint while a swap is under way (or was killed)
+        if (run_dir / name).is_dir():
+            return run_dir / name
+    raise UsageError(f"{run_dir} holds no trained model (no {MODEL}/): is it a run folder of "
+                     "`clap finetune-planner` or `clap train-actor`?")
+
+
+def read_state(folder: Path) -> dict:
+    """A checkpoint's training_state.pt (optimiser, scheduler, RNG, step), loaded without unpickling code:
+    anything else in it is refused, and a damaged file is a CorruptDataError naming it."""
+    import torch
+
+    path = Path(folder) / STATE
+    if not path.is_file():
+        raise CorruptDataError(f"{path} is missing: the checkpoint cannot be resumed")
+    try:
+        state = torch.load(path, weights_only=True, map_location="cpu")
+    except pickle.UnpicklingError as e:
+        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise CorruptDataError(f"{path} is refused: it holds more than tensors and plain values (it would run "
+                               f"code when loaded: {reason[:160]})") from None
+    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as e:
+        raise CorruptDataError(f"{path} is corrupt or truncated ({type(e).__name__}: {str(e)[:160]})") from None
+    if not isinstance(state, dict) or not {"optimizer", "scheduler", "torch_rng", "step"} <= set(state):
+        raise CorruptDataError(f"{path} is not a clap training state (optimizer, scheduler, torch_rng, step)")
+    return state
 
 
 def read_config(run_dir: Path | str) -> dict:
@@ -66,12 +94,10 @@ def _differences(a, b, prefix="") -> list[str]:
 
 
 def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
-    """Check that RUN can take this run before anything is written; True when a checkpoint is resumed.
-    Refused: resuming a run with another config, starting over a folder that holds a trained run, or a
-    folder that cannot be written."""
+    """Check that RUN can take this run before anything is written (after `recover` by the lock's holder);
+    True when a checkpoint is resumed. Refused: resuming a run with another config, starting over a folder
+    that holds a trained run, or a folder that cannot be written."""
     run_dir = check_output_dir(run_dir, "run folder")
-    if run_dir.is_dir():
-        recover(run_dir)
     has_checkpoint = (run_dir / MODEL).is_dir()
     if (run_dir / CONFIG).is_file():
         previous = read_config(run_dir)
@@ -87,15 +113,20 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
 def save_checkpoint(run_dir: Path, write) -> None:
     """`write(folder)` fills a fresh folder; it then replaces RUN/model as one unit."""
     tmp, old, final = run_dir / _TMP, run_dir / _OLD, run_dir / MODEL
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir(parents=True)
-    write(tmp)
-    if final.exists():
-        os.replace(final, old)
-    os.replace(tmp, final)
-    if old.exists():
-        shutil.rmtree(old)
+    with writing(final):
+        try:
+            if tmp.exists():
+                shutil.rmtree(tmp)
+            tmp.mkdir(parents=True)
+            write(tmp)
+        except OSError:
+            shutil.rmtree(tmp, ignore_errors=True)  # a full disk: the previous checkpoint stays as it was
+            raise
+        if final.exists():
+            os.replace(final, old)
+        os.replace(tmp, final)
+        if old.exists():
+            shutil.rmtree(old)
 
 
 def read_metrics(run_dir: Path) -> list[dict]:
@@ -104,10 +135,7 @@ def read_metrics(run_dir: Path) -> list[dict]:
 
 def truncate_metrics(run_dir: Path, step: int) -> None:
     """Keep the lines up to the resumed checkpoint's step: what came after it is logged again."""
-    rows = [r for r in read_metrics(run_dir) if r["step"] <= step]
-    tmp = run_dir / f".{METRICS}.tmp"
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
-    os.replace(tmp, run_dir / METRICS)
+    write_jsonl_atomic(run_dir / METRICS, [r for r in read_metrics(run_dir) if r["step"] <= step])
 
 
 def append_metrics(run_dir: Path, row: dict) -> None:

@@ -11,6 +11,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from clap_core.errors import UsageError
+from clap_core.folder_lock import LOCK_FILE
 from clap_core.training import OptimConfig, lr_factor, read_metrics, resolve_job_config, train
 from clap_core.training import run_dir as rd
 
@@ -122,10 +123,13 @@ def test_resume_after_a_kill_reproduces_the_uninterrupted_run(tmp_path):
 def test_a_run_folder_with_another_config_is_refused_before_anything_is_written(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
-    before = {p: p.stat().st_mtime_ns for p in run.rglob("*")}
+    def state():  # but the lock file, which says who holds the folder
+        return {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.name != LOCK_FILE}
+
+    before = state()
     with pytest.raises(UsageError, match="another config"):
         train(LineJob(size=30), run, dataclasses.replace(OPTIM, steps=2), resume=True)
-    assert {p: p.stat().st_mtime_ns for p in run.rglob("*")} == before
+    assert state() == before
 
 
 @pytest.mark.parametrize("out", ["/proc/clap-run", "file/run"])
@@ -136,12 +140,16 @@ def test_an_unwritable_run_folder_is_a_usage_error(tmp_path, monkeypatch, out):
         train(LineJob(), Path(out), OPTIM)
 
 
-def test_an_interrupted_checkpoint_swap_recovers_the_previous_checkpoint(tmp_path):
+def test_an_interrupted_checkpoint_swap_is_read_as_is_and_recovered_by_the_resumed_run(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
     (run / "model").rename(run / ".model.old")  # killed between the two renames of a swap
     (run / ".model.tmp").mkdir()
-    assert rd.model_dir(run) == run / "model" and (run / "model" / "model.safetensors").exists()
+    # a reader (rollout, evaluate) loads the previous checkpoint and changes nothing: a live run may own the swap
+    assert rd.model_dir(run) == run / ".model.old"
+    assert (run / ".model.tmp").is_dir() and not (run / "model").exists()
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)  # the writer recovers the swap
+    assert (run / "model" / "model.safetensors").exists() and rd.read_state(run / "model")["step"] == 2
     assert not (run / ".model.tmp").exists() and not (run / ".model.old").exists()
 
 
