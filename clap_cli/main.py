@@ -3,7 +3,8 @@
 Exit codes: 0 done; 1 a failure while running (corrupt data, a simulator or disk error); 2 a usage error
 (an option, value, name, config file or output path that cannot be used; nothing has been written);
 130 interrupted. Every error is one line on stderr, never a traceback. User input is checked by
-`clap_core.validation`, which every subcommand and config uses."""
+`clap_core.validation`, which every subcommand and config uses. Text that comes from the user or the
+work (instructions, paths, failure reasons) is escaped before it meets rich's markup: "[/]" is text."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn,
                            TimeRemainingColumn)
 from rich.table import Table
@@ -155,9 +157,9 @@ def collect(
                 failed.append(outcome)
             progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
     for f in failed:
-        console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {f.reason}")
+        console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {escape(f.reason)}", soft_wrap=True)
     what = "object scenes" if cfg.object_scenes else "episodes"
-    console.print(f"{out_dir}: {kept} new {what} kept, {len(failed)} failed"
+    console.print(f"{escape(str(out_dir))}: {kept} new {what} kept, {len(failed)} failed"
                   + ("; nothing left to do" if total == 0 else ""), soft_wrap=True)
 
 
@@ -179,7 +181,8 @@ def rollout(
                                                 "robot-facing side), front, left_shoulder, right_shoulder, wrist"),
     fps: int = typer.Option(20, min=1, max=240, help="video frames per simulated second"),
     video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
-    image_size: int = typer.Option(256, min=16, max=1024, help="camera resolution the policy sees (as it was trained)"),
+    image_size: Optional[int] = typer.Option(None, min=16, max=1024, help="camera resolution the policy sees (default: "
+                                             "its training data's, 256 for the expert; another size is refused)"),
 ):
     """Run one episode, print success and the steps taken, optionally write a video (with a trained CLAP
     policy: beside the camera, the planner's three views with its keypoint and step instruction)."""
@@ -192,6 +195,8 @@ def rollout(
     from clap_core.tasks.env import EnvConfig, TaskEnv
     from clap_core.tasks.registry import is_free_text, resolve
 
+    from clap_core.policy.registry import policy_image_size
+
     check_seed(seed, "--seed")
     if camera not in STATIC_CAMERAS:
         raise UsageError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
@@ -202,6 +207,7 @@ def rollout(
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
     variation = resolve(task)
     check_decoding(decoding)
+    image_size = policy_image_size(policy, {"planner": planner, "actor": actor, "checkpoint": checkpoint}, image_size)
     chosen = make_policy(policy, device=device, decoding=decoding, planner=planner, actor=actor, checkpoint=checkpoint)
     if policy == "expert":
         console.print("no checkpoints given (--planner/--actor or --checkpoint): running the scripted expert",
@@ -211,14 +217,15 @@ def rollout(
     env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
     video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
     result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told)
-    console.print(f"[bold]{variation}[/] seed {seed}: \"{told or env.instruction}\"")
-    for i, step in enumerate(result.step_instructions, 1):
-        console.print(f"  {i:2d}. {step}")
-    verdict = "[green]success[/]" if result.success else f"[red]failure[/] ({result.reason})"
-    console.print(f"{verdict} in {result.steps} steps, {result.wall_time_s:.1f} s")
     if video:
-        video.write(render)
-        console.print(f"video: {render} ({len(video.frames)} frames)")
+        video.write(render)  # the work first, then the report
+    console.print(f"[bold]{variation}[/] seed {seed}: \"{escape(told or env.instruction)}\"", soft_wrap=True)
+    for i, step in enumerate(result.step_instructions, 1):
+        console.print(f"  {i:2d}. {escape(step)}", soft_wrap=True)
+    verdict = "[green]success[/]" if result.success else f"[red]failure[/] ({escape(result.reason)})"
+    console.print(f"{verdict} in {result.steps} steps, {result.wall_time_s:.1f} s", soft_wrap=True)
+    if video:
+        console.print(f"video: {escape(str(render))} ({len(video.frames)} frames)", soft_wrap=True)
     env.close()
 
 
@@ -242,13 +249,14 @@ def evaluate(
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
     videos: Optional[int] = typer.Option(None, help="keep mp4s of the first K episodes per variation"),
-    image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default 256)"),
+    image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default: its training "
+                                                         "data's, 256 for the expert; another size is refused)"),
     out: Optional[Path] = typer.Option(None, help="results folder (default runs/eval/POLICY-LEVEL); resumed if it exists"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvalConfig fields; flags override it"),
 ):
     """Score a policy with GemBench's protocol; results resume after an interruption."""
     from clap_core.config import resolve_config
-    from clap_core.evaluation.protocol import EvalConfig, evaluate as run_evaluate
+    from clap_core.evaluation.protocol import EvalConfig, evaluate as run_evaluate, units_of
     from clap_core.evaluation.summary import PLOT, SUMMARY, write_summary
 
     cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
@@ -256,7 +264,10 @@ def evaluate(
                          image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device,
                          decoding=decoding)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
-    total, results = run_evaluate(out, cfg)
+    def report(message: str) -> None:
+        console.print(Text.assemble(("repaired ", "yellow"), message), soft_wrap=True)
+
+    total, results = run_evaluate(out, cfg, report=report)
     done = succeeded = 0
     with progress_bar() as progress:
         bar = progress.add_task("evaluate", total=total, status="")
@@ -264,7 +275,7 @@ def evaluate(
             done += 1
             succeeded += result.success
             progress.update(bar, advance=1, status=f"success {succeeded / done:.0%}")
-    summary = write_summary(out)
+    summary = write_summary(out, units_of(cfg))
     table = Table(title=f"{cfg.policy}: success rate over seeds {', '.join(map(str, cfg.seeds))}")
     for column in ("variation", "level", "mean", "std"):
         table.add_column(column, justify="left" if column in ("variation", "level") else "right")
@@ -274,7 +285,8 @@ def evaluate(
         table.add_row(f"[bold]{lvl} ({row['variations']} variations)[/]", lvl, f"[bold]{100 * row['mean']:.1f}[/]",
                       f"{100 * row['std']:.1f}")
     console.print(table)
-    console.print(f"results: {out / 'results.jsonl'}, summary: {out / SUMMARY}, plot: {out / PLOT}")
+    console.print(f"results: {escape(str(out / 'results.jsonl'))}, summary: {escape(str(out / SUMMARY))}, "
+                  f"plot: {escape(str(out / PLOT))}", soft_wrap=True)
 
 
 if __name__ == "__main__":

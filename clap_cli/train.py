@@ -8,6 +8,7 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 console = Console()
@@ -41,7 +42,8 @@ def run_training(job, out: Path, optim, resume: bool, title: str) -> None:
 
         final = train(job, out, optim, resume=resume, progress=update)
     shown = ", ".join(f"{k.removeprefix('val/')} {v:.4g}" for k, v in final.items() if k.startswith("val/"))
-    console.print(f"{out}: model in {out / 'model'}, curves {out / 'curves.png'}, metrics {out / 'metrics.jsonl'}")
+    console.print(escape(f"{out}: model in {out / 'model'}, curves {out / 'curves.png'}, metrics {out / 'metrics.jsonl'}"),
+                  soft_wrap=True)
     if shown:
         console.print(f"validation: {shown}")
 

@@ -19,11 +19,12 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_model, save_model
 from torch import nn
 from transformers import CLIPTextModel, Dinov2Model, SiglipModel
 
-from ..errors import ClapError, UsageError
+from ..errors import ClapError, CorruptDataError, UsageError
 from ..geometry import CropZoom, ViewGeometry, Views, lift_heatmaps, project, render_views
 from ..sim.action import Action
 from ..config import config_dict
@@ -137,7 +138,11 @@ class _Checkpointed(nn.Module):
         config = from_plain(ActorConfig, saved["config"])
         model = cls(config, sources={name: folder / name for name in ("siglip", "dinov2", "clip")
                                      if (folder / name).is_dir()}, weights=False)
-        load_model(model, str(folder / WEIGHTS), device=str(device))
+        try:
+            load_model(model, str(folder / WEIGHTS), device=str(device))
+        except (OSError, RuntimeError, SafetensorError) as e:
+            why = str(e).strip().splitlines()[0][:200] if str(e).strip() else ""
+            raise CorruptDataError(f"{folder / WEIGHTS} is damaged or does not fit the model ({type(e).__name__}: {why})") from None
         model.checkpoint = folder
         return model.to(device).eval()
 

@@ -12,6 +12,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import CorruptDataError
+from ..files import writing
 
 FORMAT_VERSION = 1
 
@@ -21,12 +22,13 @@ def write_archive(path: Path, arrays: dict[str, np.ndarray], meta: dict) -> None
     path = Path(path)
     header = {"format_version": FORMAT_VERSION} | meta
     payload = dict(arrays, meta=np.frombuffer(json.dumps(header).encode(), dtype=np.uint8))
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(tmp, "wb") as f:
-            np.savez_compressed(f, **payload)
-        os.replace(tmp, path)
+        with writing(path):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with open(tmp, "wb") as f:
+                np.savez_compressed(f, **payload)
+            os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
 

@@ -4,23 +4,27 @@ interrupted evaluation resumes where it stopped.
 
 Episode i of test seed s starts from scene seed `s * 1000 + i`: deterministic, and far from the
 training seeds (0, 1, 2, ... for `clap collect`).
+
+The evaluation holds its results folder's lock (clap_core.folder_lock) while it writes, cuts a torn last
+line of results.jsonl before appending (the unit runs again) and writes config.json once the policy has
+loaded and run (a command that cannot start leaves nothing that blocks the corrected one).
 """
 
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
 
 from ..config import config_dict
-from ..errors import UsageError
-from ..files import append_jsonl, read_jsonl
+from ..errors import CorruptDataError, UsageError
+from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic
+from ..folder_lock import FolderLock
 from ..validation import check_at_least, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
-from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy
+from ..policy.registry import POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size
 from ..sim.cameras import CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import level_of, select_variations
@@ -43,7 +47,7 @@ class EvalConfig:
     max_steps: int = 25
     workers: int = 1
     videos: int = 0  # keep mp4s of the first K episodes of each variation (first seed)
-    image_size: int = 256
+    image_size: int | None = None  # camera px; None: what the policy's models were trained on (else 256)
     # the run folders the policy is built from: planner and actor (or "oracle") for clap, checkpoint for rvt2
     planner: str | None = None
     actor: str | None = None
@@ -61,12 +65,13 @@ class EvalConfig:
             raise UsageError(f"unknown policy {self.policy!r}; available: {', '.join(POLICIES)}")
         for name, low in (("episodes", 1), ("max_steps", 1), ("workers", 1), ("videos", 0)):
             check_at_least(name, getattr(self, name), low)
-        if not 16 <= self.image_size <= 1024:
+        if self.image_size is not None and not 16 <= self.image_size <= 1024:
             raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
         for name in ("planner", "actor", "checkpoint"):
             if getattr(self, name) is not None:
                 object.__setattr__(self, name, str(getattr(self, name)))
         check_policy_options(self.policy, self.policy_options())
+        object.__setattr__(self, "image_size", policy_image_size(self.policy, self.policy_options(), self.image_size))
         if self.device not in ("cpu", "cuda"):
             raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
         check_decoding(self.decoding)
@@ -81,6 +86,26 @@ def scene_seed(seed: int, episode: int) -> int:
 
 def read_results(out_dir: Path) -> list[dict]:
     return read_jsonl(Path(out_dir) / RESULTS)  # a partial last line (interrupted append): the unit runs again
+
+
+def units_of(config: EvalConfig) -> list[tuple[str, int]]:
+    """The (variation, test seed) units a config evaluates: one results line each."""
+    variations = select_variations(config.level, config.tasks)
+    return [(v, s) for s in config.seeds for v in variations]
+
+
+def read_saved_config(out_dir: Path) -> dict | None:
+    path = Path(out_dir) / CONFIG
+    if not path.exists():
+        return None
+    try:
+        saved = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        saved = None
+    if not isinstance(saved, dict):
+        raise CorruptDataError(f"{path} is not a valid evaluation config (not a JSON object); "
+                               "use another --out, or remove the folder to start over")
+    return saved
 
 
 @dataclass(frozen=True)
@@ -114,27 +139,30 @@ def _reset_worker_policy():
     _worker_policy = None
 
 
-def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Policy] | None = None
+def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Policy] | None = None,
+             report: Callable[[str], None] | None = None
              ) -> tuple[int, Iterator[tuple[EpisodeResult, dict | None]]]:
     """The number of episodes to run and an iterator over (episode result, the (seed, variation) row
-    when that unit became complete and was appended to results.jsonl, else None)."""
+    when that unit became complete and was appended to results.jsonl, else None). `report(message)` is
+    told of a repair (a torn last line of results.jsonl cut off)."""
     out_dir = Path(out_dir)
     variations = select_variations(config.level, config.tasks)
-    prepare_output_dir(out_dir, "results folder")
-    saved = out_dir / CONFIG
     # what the policy was trained on (data, language-plan levels) is recorded with the results
     resolved = config_dict(config) | {"variations": variations,
                                       "policy_runs": describe_policy(config.policy, config.policy_options())}
-    if saved.exists():
-        previous = json.loads(saved.read_text())
-        if {k: previous.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:
-            raise UsageError(f"{out_dir} holds an evaluation with other settings ({saved}); use another --out")
-    tmp = saved.with_name(f".{saved.name}.tmp")
-    tmp.write_text(json.dumps(resolved, indent=2))
-    os.replace(tmp, saved)
-
-    done = {(r["variation_id"], r["seed"]) for r in read_results(out_dir)}
-    units = [(v, s) for s in config.seeds for v in variations if (v, s) not in done]
+    lock = FolderLock(prepare_output_dir(out_dir, "results folder"), "results folder").acquire()
+    try:
+        previous = read_saved_config(out_dir)
+        if previous is not None and {k: previous.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:
+            raise UsageError(f"{out_dir} holds an evaluation with other settings ({out_dir / CONFIG}); use another --out")
+        cut = repair_jsonl(out_dir / RESULTS)
+        if cut and report is not None:
+            report(f"{out_dir / RESULTS}: {cut}; its unit runs again")
+        done = {(r["variation_id"], r["seed"]) for r in read_results(out_dir)}
+    except BaseException:
+        lock.release()
+        raise
+    units = [unit for unit in units_of(config) if unit not in done]
     first_seed = min(config.seeds)
     jobs = [EpisodeJob(v, s, i, str(out_dir / "videos" / v / f"seed{s}_episode{i:02d}.mp4")
                        if s == first_seed and i < config.videos else None)
@@ -144,15 +172,25 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
         pending: dict[tuple[str, int], list[EpisodeResult]] = {}
         if config.workers == 1:
             _reset_worker_policy()  # this process's cached policy may be another run's
-        for job, result in run_jobs(_run_job, [(job, config, policy_factory) for job in jobs], config.workers):
-            unit = pending.setdefault((job.variation, job.seed), [])
-            unit.append(result)
-            row = None
-            if len(unit) == config.episodes:
-                row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
-                append_jsonl(out_dir / RESULTS, row)
-                del pending[(job.variation, job.seed)]
-            yield result, row
+        configured = False
+        try:
+            if not jobs:
+                write_json_atomic(out_dir / CONFIG, resolved)
+            for job, result in run_jobs(_run_job, [(job, config, policy_factory) for job in jobs], config.workers,
+                                        describe=lambda args: f"{args[0].variation} seed {args[0].seed} episode {args[0].episode}"):
+                if not configured:  # the policy has loaded and run an episode
+                    write_json_atomic(out_dir / CONFIG, resolved)
+                    configured = True
+                unit = pending.setdefault((job.variation, job.seed), [])
+                unit.append(result)
+                row = None
+                if len(unit) == config.episodes:
+                    row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
+                    append_jsonl(out_dir / RESULTS, row)
+                    del pending[(job.variation, job.seed)]
+                yield result, row
+        finally:
+            lock.release()
 
     return len(jobs), run()
 

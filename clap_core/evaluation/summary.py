@@ -1,15 +1,18 @@
 """Scores from results.jsonl as BENCHMARK.md defines them: a variation's score is the mean over test
 seeds of its success rate; a level's score is the unweighted mean over its variations; the standard
-deviation is over seeds (of the variation's rate, and of the level's per-seed mean)."""
+deviation is over seeds (of the variation's rate, and of the level's per-seed mean).
+
+A results folder resumed with other --tasks or --seeds keeps every line it has, but a summary covers the
+units of the command that asks for it, each once: what the printed table says is what the command ran."""
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
 import numpy as np
 
+from ..files import write_json_atomic, writing
 from .protocol import read_results
 
 SUMMARY, PLOT = "summary.json", "success.png"
@@ -37,13 +40,24 @@ def summarise(rows: list[dict]) -> dict:
             "episodes": int(sum(r["episodes"] for r in rows)), "successes": int(sum(r["successes"] for r in rows))}
 
 
-def write_summary(out_dir: Path) -> dict:
-    """summary.json and the success plot next to results.jsonl (both written atomically)."""
+def select_units(rows: list[dict], units: list[tuple[str, int]] | None) -> list[dict]:
+    """The first line of each (variation, seed) unit in `units` (all units when None), in results order."""
+    wanted = None if units is None else set(units)
+    seen, chosen = set(), []
+    for row in rows:
+        unit = (row["variation_id"], row["seed"])
+        if unit not in seen and (wanted is None or unit in wanted):
+            seen.add(unit)
+            chosen.append(row)
+    return chosen
+
+
+def write_summary(out_dir: Path, units: list[tuple[str, int]] | None = None) -> dict:
+    """summary.json and the success plot next to results.jsonl (both written atomically), over the lines of
+    `units` (`protocol.units_of(config)`: the command's own; None: every unit in the file)."""
     out_dir = Path(out_dir)
-    summary = summarise(read_results(out_dir))
-    tmp = out_dir / f".{SUMMARY}.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    os.replace(tmp, out_dir / SUMMARY)
+    summary = summarise(select_units(read_results(out_dir), units))
+    write_json_atomic(out_dir / SUMMARY, summary)
     plot_summary(summary, out_dir / PLOT)
     return summary
 
@@ -73,6 +87,10 @@ def plot_summary(summary: dict, path: Path) -> None:
     ax_lvl.set_title("per level")
     fig.tight_layout()
     tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with writing(path):
+            fig.savefig(tmp, dpi=100)
+            os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)

@@ -16,10 +16,11 @@ import re
 from pathlib import Path
 
 import torch
+from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
 
-from ..errors import ClapError, UsageError
+from ..errors import ClapError, CorruptDataError, UsageError
 
 TINY = "tiny"
 PAD, EOS = "<|endoftext|>", "<|im_end|>"
@@ -204,14 +205,18 @@ def load_planner(directory: Path, base: str | None, trainable: bool = False, tra
     from .pointer import GroundedPlanner, has_pointer
 
     directory = Path(directory)
-    if base is None:
-        model = load_pretrained(str(directory), dtype)
-        return GroundedPlanner.from_pretrained(directory, model).to(dtype) if has_pointer(directory) else model
-    model = load_pretrained(base, dtype)
-    missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
-    if any(not key.startswith("merger.") for key in missing):
-        raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
-    model = PeftModel.from_pretrained(model, directory, is_trainable=trainable)
+    model = load_pretrained(base, dtype) if base is not None else None
+    try:
+        if base is None:
+            model = load_pretrained(str(directory), dtype)
+            return GroundedPlanner.from_pretrained(directory, model).to(dtype) if has_pointer(directory) else model
+        missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
+        if any(not key.startswith("merger.") for key in missing):
+            raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
+        model = PeftModel.from_pretrained(model, directory, is_trainable=trainable)
+    except (OSError, ValueError, RuntimeError, KeyError, SafetensorError) as e:
+        why = str(e).strip().splitlines()[0][:200] if str(e).strip() else ""
+        raise CorruptDataError(f"{directory} holds a damaged or incomplete planner checkpoint ({type(e).__name__}: {why})") from None
     if trainable:
         set_vision_trainable(model, train_vision)
     return model

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..errors import UsageError
+from ..errors import ClapError, UsageError
 from ..training import read_config
 from .base import Policy
 
@@ -53,6 +53,45 @@ def describe_policy(name: str, options: dict) -> dict:
                           **{k: job[k] for k in ("encoders", "baseline", "siglip", "dinov2") if k in job},
                           "optim": run.get("optim")}
     return described
+
+
+DEFAULT_IMAGE_SIZE = 256
+
+
+def trained_image_sizes(name: str, options: dict) -> dict[str, tuple[int, str]]:
+    """For each run folder of the policy: (the camera resolution of the dataset it was trained on, that
+    dataset), where the dataset's meta.json can still be read (from the run's config.json; nothing loaded)."""
+    from ..data.dataset import Dataset
+
+    sizes = {}
+    for key, value in check_policy_options(name, options).items():
+        data_dir = read_config(value).get("job", {}).get("data_dir") if value != ORACLE else None
+        if data_dir is None:
+            continue
+        try:
+            configs = Dataset(data_dir).meta()["configs"]
+        except (ClapError, OSError):
+            continue  # the data is not on this machine: the size cannot be checked
+        size = configs.get("episodes", next(iter(configs.values()), {})).get("image_size")
+        if isinstance(size, int):
+            sizes[key] = (size, data_dir)
+    return sizes
+
+
+def policy_image_size(name: str, options: dict, requested: int | None) -> int:
+    """The camera resolution to run the policy at: its models' training data's (256 when unknown) when
+    none is asked for; a size other than the one the models were trained on is refused, not run silently."""
+    sizes = trained_image_sizes(name, options)
+    if len({size for size, _ in sizes.values()}) > 1:
+        raise UsageError("the policy's models were trained on cameras of different sizes ("
+                         + ", ".join(f"--{k} on {d}: {size} px" for k, (size, d) in sizes.items()) + ")")
+    if not sizes:
+        return requested or DEFAULT_IMAGE_SIZE
+    key, (size, data_dir) = next(iter(sizes.items()))
+    if requested is not None and requested != size:
+        raise UsageError(f"--image-size {requested}: the --{key} run {options[key]} was trained on {size} px "
+                         f"cameras ({data_dir}); evaluate it at --image-size {size} (or leave the option out)")
+    return size
 
 
 def make_policy(name: str, device: str = "cpu", decoding: str = "grammar", **options) -> Policy:

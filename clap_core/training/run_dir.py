@@ -169,6 +169,10 @@ def plot_curves(run_dir: Path) -> None:
         ax.axis("off")
     fig.tight_layout()
     tmp = run_dir / f".{CURVES}.tmp.png"
-    fig.savefig(tmp, dpi=90)
-    plt.close(fig)
-    os.replace(tmp, run_dir / CURVES)
+    try:
+        with writing(run_dir / CURVES):
+            fig.savefig(tmp, dpi=90)
+            os.replace(tmp, run_dir / CURVES)
+    finally:
+        plt.close(fig)
+        tmp.unlink(missing_ok=True)
