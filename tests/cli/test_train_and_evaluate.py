@@ -100,11 +100,47 @@ def test_evaluate_runs_records_and_resumes(runs, two_task_dataset, name, options
 
 def test_rollout_with_checkpoints_films_the_planner_beside_the_camera(runs):
     video = runs / "rollout.mp4"
-    result = invoke("rollout", "--task", "push the maroon button", "--planner", runs / "planner", "--actor",
+    result = invoke("rollout", "--task", "push the maroon button [/]", "--planner", runs / "planner", "--actor",
                     runs / "actor", "--image-size", "64", "--max-steps", "1", "--render", video, "--video-size", "64")
-    assert "push the maroon button" in result.output  # the typed words are what the policy was told
+    assert "push the maroon button [/]" in result.output  # the typed words are what the policy was told
     assert "scripted expert" not in result.output
     frames = imageio.mimread(video)
     assert frames[0].shape == (64, 128, 3)  # camera, then the planner's panel
     expert = invoke("rollout", "--task", "push_button+0", "--max-steps", "1")
     assert "running the scripted expert" in expert.output
+
+
+# probes of issue 16 that need trained runs (the others: tests/reliability/test_probes.py)
+
+def test_a_failed_start_leaves_no_config_that_blocks_the_corrected_command(runs):
+    out = runs / "eval" / "wrong-actor"
+    base = ["evaluate", "--tasks", "push_button+0", "--seeds", "200", "--episodes", "1", "--max-steps", "1",
+            "--out", out, "--policy", "clap", "--planner", "oracle"]
+    wrong = runner.invoke(app, [str(a) for a in base + ["--actor", runs / "rvt2"]])  # an RVT2 run, not an actor
+    assert wrong.exit_code == 2 and "not Actor" in wrong.stderr, wrong.output
+    assert not (out / "config.json").exists()
+    invoke(*base, "--actor", runs / "actor")
+    assert (out / "config.json").exists()
+
+
+def test_another_camera_size_than_the_models_were_trained_on_is_refused(runs):
+    command = ["evaluate", "--tasks", "push_button+0", "--seeds", "200", "--episodes", "1", "--policy", "rvt2",
+               "--checkpoint", runs / "rvt2", "--out", runs / "eval" / "size"]
+    result = runner.invoke(app, [str(a) for a in command + ["--image-size", "128"]])
+    assert result.exit_code == 2 and "trained on 64 px cameras" in result.stderr and "--image-size 64" in result.stderr
+    assert not (runs / "eval" / "size").exists()
+    invoke(*command, "--max-steps", "1")  # no --image-size: the trained one
+    assert json.loads((runs / "eval" / "size" / "config.json").read_text())["image_size"] == 64
+
+
+def test_a_damaged_model_file_is_one_error_line(runs, tmp_path):
+    import shutil
+
+    damaged = tmp_path / "actor"
+    shutil.copytree(runs / "actor", damaged)
+    weights = damaged / "model" / "model.safetensors"
+    weights.write_bytes(weights.read_bytes()[:1000])
+    result = runner.invoke(app, ["rollout", "--task", "push_button+0", "--planner", "oracle", "--actor", str(damaged),
+                                 "--max-steps", "1"])
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    assert result.stderr.startswith(f"error: {weights} is damaged") and len(result.stderr.splitlines()) == 1

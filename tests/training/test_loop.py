@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from pathlib import Path
 
 import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
-from clap_core.errors import UsageError
+from clap_core.errors import CorruptDataError, UsageError
 from clap_core.folder_lock import LOCK_FILE
 from clap_core.training import OptimConfig, lr_factor, read_metrics, resolve_job_config, train
 from clap_core.training import run_dir as rd
@@ -184,3 +185,49 @@ def test_job_config_layers_preset_file_and_flags(tmp_path, monkeypatch):
         resolve_job_config(ToyConfig, "toy", "cpu", user)
     with pytest.raises(UsageError, match="lr must be positive"):
         resolve_job_config(ToyConfig, "toy", "cpu", None, {}, {"lr": -1.0})
+
+
+class WritesAFile:
+    """Unpickling this calls open(path, "w"): what a crafted training_state.pt could run instead."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __reduce__(self):
+        return open, (str(self.path), "w")
+
+
+def test_resume_refuses_a_training_state_that_would_run_code_and_nothing_is_written(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
+    state, payload = run / "model" / rd.STATE, tmp_path / "written-by-the-payload"
+    torch.save({"optimizer": WritesAFile(payload), "scheduler": {}, "torch_rng": torch.get_rng_state(), "step": 1}, state)
+    torch.load(state, weights_only=False)  # the probe bites: plain unpickling runs it
+    assert payload.exists()
+    payload.unlink()
+    before = {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.name != LOCK_FILE}
+    with pytest.raises(CorruptDataError, match="training_state.pt is refused: it holds more than tensors"):
+        train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+    assert not payload.exists()
+    assert {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.name != LOCK_FILE} == before
+
+
+def test_a_corrupt_training_state_is_a_corrupt_data_error_naming_it(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
+    state = run / "model" / rd.STATE
+    state.write_bytes(state.read_bytes()[:100])  # truncated, as by a full disk
+    with pytest.raises(CorruptDataError, match=f"{state} is corrupt or truncated"):
+        train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+
+
+def test_a_second_run_into_a_folder_in_training_is_refused_naming_the_process(tmp_path):
+    run = tmp_path / "run"
+
+    def second_run_at_step_1(event):
+        if event["step"] == 1:
+            with pytest.raises(UsageError, match=f"run folder {run} is locked by process {os.getpid()}"):
+                train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), progress=second_run_at_step_1)
+    assert rd.read_state(run / "model")["step"] == 2

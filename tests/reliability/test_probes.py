@@ -1,0 +1,265 @@
+"""The adversarial new-user probes of issue 16, each kept as a test (probes that need trained runs live beside
+the end-to-end tests in tests/cli/test_train_and_evaluate.py, the training-state ones in tests/training):
+
+  folder from someone else   a dataset index row naming a file outside the dataset, or none
+  torn writes                a torn last line of results.jsonl / episodes.jsonl before the next append
+  dead workers               kill -9 of a pool worker; SIGINT (Ctrl-C) reaching the workers
+  concurrent writers         two collects on one folder
+  typed configs              3e-4, 10.5 and true steps, 2.5 batch size, .inf epochs, .nan interval
+  one error line             a full disk, a corrupt results config.json
+  matching summary           a results folder resumed with other --tasks
+  rich markup                "[/]" in the task text and in the video path
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import threading
+import time
+from pathlib import Path
+
+import imageio.v2 as imageio
+import pytest
+from typer.testing import CliRunner
+
+from clap_cli.main import app
+from clap_core.data.collect import CollectConfig, collect
+from clap_core.data.dataset import Dataset
+from clap_core.errors import ClapError, CorruptDataError
+from clap_core.files import append_jsonl, read_jsonl
+from clap_core.folder_lock import LOCK_FILE
+from clap_core.parallel import run_jobs
+
+runner = CliRunner()
+COLLECT = ["--tasks", "push_button+4", "--episodes-per-variation", "2", "--image-size", "32",
+           "--followup-observations", "1"]
+EVALUATE = ["evaluate", "--tasks", "push_button+0,push_button+1", "--seeds", "200", "--episodes", "1",
+            "--max-steps", "3"]
+
+
+def invoke(*args, code=0):
+    result = runner.invoke(app, [str(a) for a in args])
+    assert result.exit_code == code, result.output
+    return result
+
+
+def one_error_line(result, *pieces):
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
+    assert "Traceback" not in result.output
+    for piece in pieces:
+        assert piece in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("probe-data") / "ds"
+    invoke("collect", root, *COLLECT)
+    return root
+
+
+def copy_dataset(source: Path, target: Path) -> Path:
+    shutil.copytree(source, target)
+    (target / LOCK_FILE).unlink(missing_ok=True)
+    return target
+
+
+# --- a folder from someone else: its index never reaches out of it
+
+@pytest.mark.parametrize("name", ["../victim.npz", "{victim}", "escape/victim.npz"])
+def test_an_index_row_naming_a_file_outside_the_dataset_is_refused_and_nothing_outside_is_touched(
+        tmp_path, dataset, name):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    victim = tmp_path / "victim.npz"
+    victim.write_bytes(b"someone else's file")  # no archive: collect would take it for a damaged record
+    (root / "escape").symlink_to(tmp_path)
+    append_jsonl(root / "episodes.jsonl", {"id": "push_button+4", "seed": 7, "task": "push_button", "variation": 4,
+                                           "file": name.format(victim=victim)})
+    result = invoke("collect", root, *COLLECT, code=1)
+    one_error_line(result, "not a file inside the dataset", "refused")
+    assert victim.read_bytes() == b"someone else's file"
+    with pytest.raises(CorruptDataError, match="not a file inside"):
+        list(Dataset(root).episodes())
+
+
+def test_an_index_row_without_a_file_is_one_error_line(tmp_path, dataset):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    append_jsonl(root / "episodes.jsonl", {"id": "push_button+4", "seed": 9})
+    one_error_line(invoke("collect", root, *COLLECT, code=1), 'row 3 has no "file"')
+
+
+# --- torn writes: cut off before the next append, reported once, the record made again
+
+def test_an_append_after_a_torn_last_line_starts_a_new_line(tmp_path):
+    path = tmp_path / "rows.jsonl"
+    append_jsonl(path, {"n": 1})
+    with open(path, "a") as f:
+        f.write('{"n": 2, "par')  # the process was killed mid-append
+    assert read_jsonl(path) == [{"n": 1}]
+    append_jsonl(path, {"n": 3})
+    assert read_jsonl(path) == [{"n": 1}, {"n": 3}]
+    append_jsonl(path, {"n": 4})  # before the fix: "line 2 is not valid JSON" from here on
+    assert read_jsonl(path) == [{"n": 1}, {"n": 3}, {"n": 4}]
+
+
+def test_a_torn_results_line_then_two_evaluations_give_the_uninterrupted_summary(tmp_path):
+    whole, torn = tmp_path / "whole", tmp_path / "torn"
+    invoke(*EVALUATE, "--out", whole)
+    invoke(*EVALUATE, "--out", torn)
+    results = torn / "results.jsonl"
+    results.write_bytes(results.read_bytes()[:-40])  # the last line torn mid-write
+    first = invoke(*EVALUATE, "--out", torn)
+    assert first.stdout.count("torn last line") == 1
+    second = invoke(*EVALUATE, "--out", torn)
+    assert "torn" not in second.stdout
+    assert json.loads((torn / "summary.json").read_text()) == json.loads((whole / "summary.json").read_text())
+    assert len(read_jsonl(results)) == 2
+
+
+def test_a_torn_index_line_is_cut_reported_and_its_episode_recorded_again(tmp_path, dataset):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    index = root / "episodes.jsonl"
+    index.write_bytes(index.read_bytes()[:-30])
+    result = invoke("collect", root, *COLLECT)
+    assert result.stdout.count("torn last line") == 1 and "1 new episodes kept" in result.stdout
+    assert sorted(r["seed"] for r in Dataset(root).index()) == [0, 1]
+
+
+# --- dead workers: detected, their jobs run again once, never a hang
+
+def worker_pids() -> list[int]:
+    """This process's pool workers (spawned: `from multiprocessing.spawn import spawn_main` on their command line)."""
+    pids = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == os.getpid() and b"spawn_main" in (stat.parent / "cmdline").read_bytes():
+                pids.append(int(stat.parent.name))
+        except (OSError, ValueError, IndexError):
+            continue
+    return pids
+
+
+def killer(kills: int, sig=signal.SIGKILL, after_s: float = 1.5) -> tuple[threading.Thread, list[int]]:
+    """Kill one live pool worker `kills` times, each one `after_s` after it appeared (busy with a job by then)."""
+    killed: list[int] = []
+
+    def run():
+        seen: dict[int, float] = {}
+        deadline = time.monotonic() + 40
+        while len(killed) < kills and time.monotonic() < deadline:
+            now = time.monotonic()
+            for pid in worker_pids():
+                seen.setdefault(pid, now)
+                if pid not in killed and now - seen[pid] > after_s:
+                    os.kill(pid, sig)
+                    killed.append(pid)
+                    break
+            time.sleep(0.05)
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    return thread, killed
+
+
+def test_a_killed_worker_is_detected_and_its_job_run_again():
+    thread, killed = killer(1)
+    start = time.monotonic()
+    results = list(run_jobs(time.sleep, [3.0, 3.0, 0.1, 0.1], workers=2))  # before: Pool.imap never returned
+    thread.join()
+    assert len(killed) == 1 and len(results) == 4 and time.monotonic() - start < 30
+
+
+def test_a_job_whose_worker_dies_twice_ends_with_an_error_naming_it():
+    thread, killed = killer(2)
+    with pytest.raises(ClapError, match=r"died .*twice while running .*5\.0"):
+        list(run_jobs(time.sleep, [5.0], workers=2, describe=repr))
+    thread.join()
+    assert len(killed) == 2
+
+
+def test_workers_ignore_ctrl_c_so_only_the_main_process_reports_it(capfd):
+    thread, killed = killer(1, signal.SIGINT, after_s=0.5)  # a terminal's Ctrl-C reaches every worker
+    assert len(list(run_jobs(time.sleep, [2.0, 2.0], workers=2))) == 2
+    thread.join()
+    assert len(killed) == 1 and "KeyboardInterrupt" not in capfd.readouterr().err
+
+
+# --- one writer per folder
+
+def test_a_second_collect_on_a_folder_in_use_exits_2_naming_the_lock_and_the_process(tmp_path):
+    root = tmp_path / "ds"
+    total, outcomes = collect(root, CollectConfig(tasks=("push_button+4",), episodes_per_variation=1, image_size=32,
+                                                  followup_observations=1))
+    second = invoke("collect", root, *COLLECT, code=2)
+    one_error_line(second, f"dataset folder {root} is locked by process {os.getpid()}")
+    assert [o.success for o in outcomes] == [True] and len(Dataset(root)) == 1  # the first one works
+    assert "1 new episodes kept" in invoke("collect", root, *COLLECT).stdout  # and once it is done, the next
+
+
+# --- typed configs: refused before anything is written, naming the field and the file
+
+@pytest.mark.parametrize("command, text, field", [
+    (["train-actor", "{tmp}/data"], "optim: {steps: 10.5, epochs: null}", "optim.steps"),
+    (["train-actor", "{tmp}/data"], "optim: {steps: true, epochs: null}", "optim.steps"),
+    (["train-actor", "{tmp}/data"], "optim: {batch_size: 2.5}", "optim.batch_size"),
+    (["finetune-planner", "{tmp}/data"], "optim: {epochs: .inf}", "optim.epochs"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4"], "followup_interval_s: .nan", "followup_interval_s"),
+    (["evaluate", "--tasks", "push_button+0", "--out", "{tmp}/eval"], "episodes: 2.5", "episodes"),
+])
+def test_a_config_value_of_the_wrong_type_is_refused_naming_field_and_file(tmp_path, command, text, field):
+    config = tmp_path / "config.yaml"
+    config.write_text(text + "\n")
+    result = invoke(*[c.format(tmp=tmp_path) for c in command], "--config", config, code=2)
+    one_error_line(result, f"config field {field} in {config} must be")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["config.yaml"]
+
+
+def test_a_float_in_exponent_notation_is_a_float(tmp_path):
+    from clap_core.actor.training import resolve_actor_config
+
+    config = tmp_path / "config.yaml"
+    config.write_text("optim: {lr: 3e-4, steps: 10, epochs: null}\n")  # YAML 1.1 reads 3e-4 as a string
+    assert resolve_actor_config("cpu", config).optim.lr == pytest.approx(3e-4)
+
+
+# --- one error line: a full disk, a corrupt results config
+
+def test_a_full_disk_while_writing_results_is_one_error_line(tmp_path):
+    out = tmp_path / "eval"
+    out.mkdir()
+    (out / "results.jsonl").symlink_to("/dev/full")  # every write there fails with ENOSPC
+    one_error_line(invoke(*EVALUATE, "--out", out, code=1), "results.jsonl: No space left on device")
+
+
+def test_a_corrupt_results_config_is_one_error_line(tmp_path):
+    out = tmp_path / "eval"
+    out.mkdir()
+    (out / "config.json").write_text('{"policy": "exp')
+    one_error_line(invoke(*EVALUATE, "--out", out, code=1), "config.json is not a valid evaluation config")
+
+
+# --- the summary matches the command
+
+def test_a_results_folder_resumed_with_other_tasks_summarises_the_command_only(tmp_path):
+    out = tmp_path / "eval"
+    invoke(*EVALUATE, "--out", out)
+    narrow = [a if a != "push_button+0,push_button+1" else "push_button+1" for a in EVALUATE]
+    result = invoke(*narrow, "--out", out)
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["variations"]) == ["push_button+1"] and summary["episodes"] == 1
+    assert "push_button+0" not in result.stdout and len(read_jsonl(out / "results.jsonl")) == 2
+
+
+# --- rich markup in what a person types: text, not markup, and the work is kept
+
+def test_markup_in_the_task_text_and_the_video_path_is_printed_and_the_video_written(tmp_path):
+    video = tmp_path / "a[b]" / "x[red].mp4"
+    result = invoke("rollout", "--task", "push the [/] button", "--max-steps", "1", "--render", video,
+                    "--video-size", "32", "--fps", "5")
+    assert video.stat().st_size > 0 and len(imageio.mimread(video)) > 1
+    assert str(video) in result.stdout.replace("\n", "")
