@@ -52,6 +52,8 @@ def read_jsonl(path: Path) -> list[dict]:
     path = Path(path)
     if not path.exists():
         return []
+    if not path.is_file():  # e.g. a link to a device, which reads without end
+        raise CorruptDataError(f"{path} is not a regular file")
     lines = path.read_text().splitlines()
     rows = []
     for n, line in enumerate(lines, 1):

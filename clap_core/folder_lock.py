@@ -39,8 +39,10 @@ class FolderLock:
         """Take the lock (the folder must exist); refused at once, never waited for, when it is held."""
         if self._file is not None:
             return self
-        with writing(self.path):
+        try:
             f = open(self.path, "a+")
+        except OSError as e:
+            raise UsageError(f"{self.what} {self.folder} cannot be written ({self.path}: {e.strerror or e})") from None
         try:
             fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

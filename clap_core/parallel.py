@@ -9,8 +9,10 @@ process alone handles it and stops them, so an interrupt prints no worker traceb
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Iterator, TypeVar
@@ -23,6 +25,20 @@ R = TypeVar("R")
 
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@contextlib.contextmanager
+def _born_ignoring_interrupts():
+    """Workers started inside inherit an ignored SIGINT through exec, so that a Ctrl-C during their start-up
+    (before the initializer runs) prints no traceback either; only the main thread may set handlers."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -54,7 +70,8 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], workers: int,
             while queue or in_flight:
                 while queue and len(in_flight) < workers:
                     number, job = queue.pop()
-                    in_flight[pool.submit(fn, job)] = (number, job)
+                    with _born_ignoring_interrupts():  # a submit may start a worker
+                        in_flight[pool.submit(fn, job)] = (number, job)
                 finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
                 for future in sorted(finished, key=lambda f: f.exception() is not None):  # results first
                     result = future.result()  # a job's own exception is raised here, as it is in-process

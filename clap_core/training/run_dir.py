@@ -21,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 import shutil
 import zipfile
 from pathlib import Path
@@ -67,9 +68,10 @@ def read_state(folder: Path) -> dict:
     try:
         state = torch.load(path, weights_only=True, map_location="cpu")
     except pickle.UnpicklingError as e:
-        reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise CorruptDataError(f"{path} is refused: it holds more than tensors and plain values (it would run "
-                               f"code when loaded: {reason[:160]})") from None
+        found = re.search(r"WeightsUnpickler error: ([^\n]*)", str(e))  # torch's reason, without its advice
+        reason = found.group(1).split(". ")[0][:160] if found else type(e).__name__
+        raise CorruptDataError(f"{path} is refused: it holds more than tensors and plain values, which loading "
+                               f"would run as code ({reason})") from None
     except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as e:
         raise CorruptDataError(f"{path} is corrupt or truncated ({type(e).__name__}: {str(e)[:160]})") from None
     if not isinstance(state, dict) or not {"optimizer", "scheduler", "torch_rng", "step"} <= set(state):

@@ -6,7 +6,7 @@ the end-to-end tests in tests/cli/test_train_and_evaluate.py, the training-state
   dead workers               kill -9 of a pool worker; SIGINT (Ctrl-C) reaching the workers
   concurrent writers         two collects on one folder
   typed configs              3e-4, 10.5 and true steps, 2.5 batch size, .inf epochs, .nan interval
-  one error line             a full disk, a corrupt results config.json
+  one error line             a write that fails mid-run (a full disk), a corrupt results config.json
   matching summary           a results folder resumed with other --tasks
   rich markup                "[/]" in the task text and in the video path
 """
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import shutil
 import signal
 import threading
@@ -171,7 +172,7 @@ def test_a_killed_worker_is_detected_and_its_job_run_again():
     start = time.monotonic()
     results = list(run_jobs(time.sleep, [3.0, 3.0, 0.1, 0.1], workers=2))  # before: Pool.imap never returned
     thread.join()
-    assert len(killed) == 1 and len(results) == 4 and time.monotonic() - start < 30
+    assert len(killed) == 1 and len(results) == 4 and time.monotonic() - start < 120  # about 7 s on an idle machine
 
 
 def test_a_job_whose_worker_dies_twice_ends_with_an_error_naming_it():
@@ -183,7 +184,7 @@ def test_a_job_whose_worker_dies_twice_ends_with_an_error_naming_it():
 
 
 def test_workers_ignore_ctrl_c_so_only_the_main_process_reports_it(capfd):
-    thread, killed = killer(1, signal.SIGINT, after_s=0.5)  # a terminal's Ctrl-C reaches every worker
+    thread, killed = killer(1, signal.SIGINT, after_s=0.0)  # a terminal's Ctrl-C reaches every worker, even one starting
     assert len(list(run_jobs(time.sleep, [2.0, 2.0], workers=2))) == 2
     thread.join()
     assert len(killed) == 1 and "KeyboardInterrupt" not in capfd.readouterr().err
@@ -229,11 +230,24 @@ def test_a_float_in_exponent_notation_is_a_float(tmp_path):
 
 # --- one error line: a full disk, a corrupt results config
 
-def test_a_full_disk_while_writing_results_is_one_error_line(tmp_path):
+def test_a_file_that_cannot_be_written_mid_run_is_one_error_line(tmp_path):
+    out = tmp_path / "eval"
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (300, limit[1]))  # files stop growing at 300 bytes, as on a full disk
+    try:
+        result = runner.invoke(app, [str(a) for a in (*EVALUATE, "--out", out)])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limit)
+    assert result.exit_code == 1, result.output
+    one_error_line(result, f"could not write {out / 'config.json'}: File too large")
+    assert not (out / "config.json").exists()
+
+
+def test_a_results_file_that_is_no_file_is_refused(tmp_path):
     out = tmp_path / "eval"
     out.mkdir()
-    (out / "results.jsonl").symlink_to("/dev/full")  # every write there fails with ENOSPC
-    one_error_line(invoke(*EVALUATE, "--out", out, code=1), "results.jsonl: No space left on device")
+    (out / "results.jsonl").symlink_to("/dev/zero")  # read as it was, it would never end
+    one_error_line(invoke(*EVALUATE, "--out", out, code=1), "results.jsonl is not a regular file")
 
 
 def test_a_corrupt_results_config_is_one_error_line(tmp_path):
