@@ -133,6 +133,9 @@ def collect(
     image_size: Optional[int] = typer.Option(None, help="camera resolution in pixels (default 256)"),
     followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
     object_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes per variation instead of demonstrations"),
+    library_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes of the object library "
+                                                            "(random objects in any palette colour, no task: the "
+                                                            "planner's grounding corpus) instead"),
     config: Optional[Path] = typer.Option(None, help="YAML file with CollectConfig fields; flags override it"),
 ):
     """Record expert demonstrations (successful episodes only), or object-position scenes, into a dataset folder."""
@@ -142,7 +145,7 @@ def collect(
     cfg = resolve_config(CollectConfig, config, level=level, tasks=parse_names(tasks),
                          episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
                          image_size=image_size, followup_observations=followup_observations,
-                         object_scenes=object_scenes)
+                         object_scenes=object_scenes, library_scenes=library_scenes)
     def report_damaged(file: str, why: str) -> None:
         console.print(Text.assemble(("damaged ", "yellow"), f"{file}: {why}; recording it again"), soft_wrap=True)
 
@@ -158,7 +161,7 @@ def collect(
             progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
     for f in failed:
         console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {escape(f.reason)}", soft_wrap=True)
-    what = "object scenes" if cfg.object_scenes else "episodes"
+    what = "object scenes" if cfg.kind == "object_scenes" else "episodes"
     console.print(f"{escape(str(out_dir))}: {kept} new {what} kept, {len(failed)} failed"
                   + ("; nothing left to do" if total == 0 else ""), soft_wrap=True)
 
@@ -183,9 +186,13 @@ def rollout(
     video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
     image_size: Optional[int] = typer.Option(None, min=16, max=1024, help="camera resolution the policy sees (default: "
                                              "its training data's, 256 for the expert; another size is refused)"),
+    save_clouds: Optional[Path] = typer.Option(None, help="write each step's fused point cloud and keypoint here as "
+                                                          "PLY files (open3d, MeshLab); a new or empty folder"),
 ):
     """Run one episode, print success and the steps taken, optionally write a video (with a trained CLAP
-    policy: beside the camera, the planner's three views with its keypoint and step instruction)."""
+    policy: beside the camera, the planner's three views with its keypoint and step instruction) and each
+    step's point cloud with its keypoint."""
+    from clap_core.evaluation.clouds import CloudRecorder, check_clouds_dir
     from clap_core.evaluation.episode import run_episode
     from clap_core.planner.decoding import check_decoding
     from clap_core.evaluation.video import VideoRecorder
@@ -202,6 +209,8 @@ def rollout(
         raise UsageError(f"unknown camera {camera!r}; choose one of {', '.join(STATIC_CAMERAS)}")
     if render is not None:
         check_video_path(render)
+    if save_clouds is not None:
+        check_clouds_dir(save_clouds)
     policy = policy or ("clap" if planner or actor else "rvt2" if checkpoint else "expert")
     if policy not in POLICIES:
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
@@ -216,7 +225,9 @@ def rollout(
     told = task if is_free_text(task) and policy != "expert" else None
     env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
     video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
-    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told)
+    clouds = CloudRecorder(save_clouds, env, chosen) if save_clouds else None
+    result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told,
+                         on_act=clouds)
     if video:
         video.write(render)  # the work first, then the report
     console.print(f"[bold]{variation}[/] seed {seed}: \"{escape(told or env.instruction)}\"", soft_wrap=True)
@@ -226,6 +237,9 @@ def rollout(
     console.print(f"{verdict} in {result.steps} steps, {result.wall_time_s:.1f} s", soft_wrap=True)
     if video:
         console.print(f"video: {escape(str(render))} ({len(video.frames)} frames)", soft_wrap=True)
+    if clouds:
+        console.print(f"clouds: {escape(str(save_clouds))} ({clouds.steps} steps: stepNN_cloud.ply, stepNN_keypoint.ply, "
+                      f"steps.jsonl)", soft_wrap=True)
     env.close()
 
 

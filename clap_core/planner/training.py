@@ -25,8 +25,10 @@ from ..data.split import split_episode_files
 from ..data.trajectories import TrajectoryConfig, TrajectoryDataset
 from ..errors import UsageError
 from ..geometry import AugmentConfig, ViewGeometry, point_from_pixels, project
+from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import level_variations
 from ..config import config_dict
+from ..provenance import recorded_path
 from . import prompts
 from .config import PlannerConfig
 from .encoding import Encoder
@@ -56,7 +58,7 @@ class PlannerJob:
             wanted = self._object_variations()
             if not any(r["id"] in wanted for r in rows):
                 raise UsageError(f"{self.data_dir} holds no object scene of the levels {', '.join(config.object_levels)} "
-                                 "(object_levels); collect some or pass --no-object-positions")
+                                 "(object_levels) or of the object library; collect some or pass --no-object-positions")
         if self.val_data_dir is not None:
             Dataset.open(self.val_data_dir, "episodes")
             self.files = {kind: (None, None) for kind in ("episodes", "object_scenes")}
@@ -72,8 +74,8 @@ class PlannerJob:
     def config_dict(self) -> dict:
         planner = config_dict(self.config)
         del planner["optim"]  # the loop records it beside the job
-        return {"planner": planner, "data_dir": str(self.data_dir),
-                "val_data_dir": None if self.val_data_dir is None else str(self.val_data_dir),
+        return {"planner": planner, "data_dir": recorded_path(self.data_dir),
+                "val_data_dir": recorded_path(self.val_data_dir),
                 "grounding_vocabulary": self.grounding_vocabulary()}
 
     def grounding_vocabulary(self) -> dict[str, list[str]]:
@@ -94,7 +96,8 @@ class PlannerJob:
     def build_model(self) -> torch.nn.Module:
         cfg = self.config
         if cfg.model == TINY:
-            model = build_tiny(self.processor, cfg.seed, cfg.image_size, cfg.pointer_head, cfg.pointer_weight)  # all trains
+            model = build_tiny(self.processor, cfg.seed, cfg.image_size, cfg.pointer_head, cfg.pointer_weight,
+                               cfg.pointer_offsets)  # all trains
         else:
             model = add_lora(load_pretrained(cfg.model), cfg.lora_rank, cfg.lora_alpha, cfg.train_vision)
         return self._checkpointing(model)
@@ -125,7 +128,8 @@ class PlannerJob:
         return TrajectoryDataset(root, traj, cache=cache, files=files)
 
     def _object_variations(self) -> set[str]:
-        return {v for level in self.config.object_levels for v in level_variations(level)}
+        levels = {v for level in self.config.object_levels for v in level_variations(level)}
+        return levels | {LIBRARY_ID} if self.config.object_library else levels
 
     def _object_scenes(self, root: Path, files) -> ObjectPositionDataset:
         wanted = self._object_variations()

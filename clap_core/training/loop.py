@@ -29,6 +29,7 @@ from ..errors import ClapError, UsageError
 from ..config import config_dict
 from ..files import write_json_atomic
 from ..folder_lock import FolderLock
+from ..provenance import provenance
 from ..validation import prepare_output_dir
 from . import run_dir as rd
 from .config import OptimConfig
@@ -174,7 +175,7 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
     if accelerator.is_main_process:
         prepare_output_dir(run_dir, "run folder")
         lock.acquire()  # a new folder: taken as it is created (another run that made it first refuses this one)
-        write_json_atomic(run_dir / rd.CONFIG, config)
+        write_json_atomic(run_dir / rd.CONFIG, config | {rd.PROVENANCE: provenance()})
         if resuming:
             rd.truncate_metrics(run_dir, step)
         elif (run_dir / rd.METRICS).exists():
