@@ -69,9 +69,10 @@ def run_jobs(fn: Callable[[J], R], jobs: Iterable[J], workers: int,
         try:
             while queue or in_flight:
                 while queue and len(in_flight) < workers:
-                    number, job = queue.pop()
+                    number, job = queue[-1]
                     with _born_ignoring_interrupts():  # a submit may start a worker
-                        in_flight[pool.submit(fn, job)] = (number, job)
+                        future = pool.submit(fn, job)  # raises on a broken pool: the job stays queued
+                    in_flight[future] = queue.pop()
                 finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
                 for future in sorted(finished, key=lambda f: f.exception() is not None):  # results first
                     result = future.result()  # a job's own exception is raised here, as it is in-process
