@@ -37,7 +37,7 @@ from clap_core.parallel import run_jobs
 runner = CliRunner()
 COLLECT = ["--tasks", "push_button+4", "--episodes-per-variation", "2", "--image-size", "32",
            "--followup-observations", "1"]
-EVALUATE = ["evaluate", "--tasks", "push_button+0,push_button+1", "--seeds", "200", "--episodes", "1",
+EVALUATE = ["evaluate", "--tasks", "push_button+0,push_button+3", "--seeds", "200", "--episodes", "1",
             "--max-steps", "3"]
 
 
@@ -262,10 +262,10 @@ def test_a_corrupt_results_config_is_one_error_line(tmp_path):
 def test_a_results_folder_resumed_with_other_tasks_summarises_the_command_only(tmp_path):
     out = tmp_path / "eval"
     invoke(*EVALUATE, "--out", out)
-    narrow = [a if a != "push_button+0,push_button+1" else "push_button+1" for a in EVALUATE]
+    narrow = [a if a != "push_button+0,push_button+3" else "push_button+3" for a in EVALUATE]
     result = invoke(*narrow, "--out", out)
     summary = json.loads((out / "summary.json").read_text())
-    assert list(summary["variations"]) == ["push_button+1"] and summary["episodes"] == 1
+    assert list(summary["variations"]) == ["push_button+3"] and summary["episodes"] == 1
     assert "push_button+0" not in result.stdout and len(read_jsonl(out / "results.jsonl")) == 2
 
 
