@@ -10,6 +10,10 @@ optimiser-step boundary and holds the optimiser, scheduler and torch RNG states,
 micro-batches already seen. A resumed run may ask for more steps (or epochs) than it was started with: the
 learning rate then follows the warm-up + cosine schedule recomputed over the new total from the step reached.
 Validation runs under a forked RNG, so it never changes what training draws.
+
+The run holds its folder's lock (clap_core.folder_lock) from the first write to the end (on several
+processes, the main one): a second run into the same folder is refused, and only the holder repairs an
+interrupted checkpoint swap.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import torch
 from ..errors import ClapError, UsageError
 from ..config import config_dict
 from ..files import write_json_atomic
+from ..folder_lock import FolderLock
 from ..provenance import provenance
 from ..validation import prepare_output_dir
 from . import run_dir as rd
@@ -130,10 +135,23 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
     `progress(event)` is called after every optimiser step with step, total, loss, samples_per_s.
     `log_with`: a tracker (`trackers.TRACKERS`) that gets every metrics line too."""
     run_dir = Path(run_dir)
-    config = {"kind": job.kind, "job": job.config_dict(), "optim": config_dict(optim)}
-    resuming = rd.prepare(run_dir, config, resume)
     log_with = trackers.check_log_with(log_with)
     accelerator = _accelerator(optim, **trackers.accelerator_options(log_with, run_dir))
+    lock = FolderLock(run_dir, "run folder")
+    try:
+        if accelerator.is_main_process and run_dir.is_dir():
+            lock.acquire()
+            rd.recover(run_dir)
+        accelerator.wait_for_everyone()
+        return _train(job, run_dir, optim, resume, progress, accelerator, lock, log_with)
+    finally:
+        lock.release()
+
+
+def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, progress, accelerator,
+           lock: FolderLock, log_with: str | None) -> dict:
+    config = {"kind": job.kind, "job": job.config_dict(), "optim": config_dict(optim)}
+    resuming = rd.prepare(run_dir, config, resume)
     # datasets and model are built before anything is written: a bad dataset or model leaves no run folder
     train_set, val_set = job.train_dataset(), job.val_dataset()
     if len(train_set) == 0:
@@ -150,7 +168,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
         optimizer, lambda s: lr_factor(s, total, optim.warmup_steps, optim.min_lr_ratio))
     step = 0
     if resuming:
-        state = torch.load(rd.model_dir(run_dir) / rd.STATE, weights_only=False)
+        state = rd.read_state(rd.model_dir(run_dir))
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         torch.set_rng_state(state["torch_rng"])
@@ -166,6 +184,7 @@ def train(job: TrainingJob, run_dir: Path | str, optim: OptimConfig, resume: boo
 
     if accelerator.is_main_process:
         prepare_output_dir(run_dir, "run folder")
+        lock.acquire()  # a new folder: taken as it is created (another run that made it first refuses this one)
         write_json_atomic(run_dir / rd.CONFIG, config | {rd.PROVENANCE: provenance()})
         if resuming:
             rd.truncate_metrics(run_dir, step)

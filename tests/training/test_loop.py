@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,8 @@ import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
-from clap_core.errors import UsageError
+from clap_core.errors import CorruptDataError, UsageError
+from clap_core.folder_lock import LOCK_FILE
 from clap_core.provenance import provenance
 from clap_core.training import OptimConfig, lr_factor, read_metrics, resolve_job_config, train
 from clap_core.training import run_dir as rd
@@ -129,10 +131,13 @@ def test_resume_after_a_kill_reproduces_the_uninterrupted_run(tmp_path):
 def test_a_run_folder_with_another_config_is_refused_before_anything_is_written(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
-    before = {p: p.stat().st_mtime_ns for p in run.rglob("*")}
+    def state():  # but the lock file, which says who holds the folder
+        return {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.name != LOCK_FILE}
+
+    before = state()
     with pytest.raises(UsageError, match="another config"):
         train(LineJob(size=30), run, dataclasses.replace(OPTIM, steps=2), resume=True)
-    assert {p: p.stat().st_mtime_ns for p in run.rglob("*")} == before
+    assert state() == before
 
 
 def test_resume_with_more_steps_extends_the_run_over_the_recomputed_schedule(tmp_path):
@@ -163,12 +168,16 @@ def test_an_unwritable_run_folder_is_a_usage_error(tmp_path, monkeypatch, out):
         train(LineJob(), Path(out), OPTIM)
 
 
-def test_an_interrupted_checkpoint_swap_recovers_the_previous_checkpoint(tmp_path):
+def test_an_interrupted_checkpoint_swap_is_read_as_is_and_recovered_by_the_resumed_run(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
     (run / "model").rename(run / ".model.old")  # killed between the two renames of a swap
     (run / ".model.tmp").mkdir()
-    assert rd.model_dir(run) == run / "model" and (run / "model" / "model.safetensors").exists()
+    # a reader (rollout, evaluate) loads the previous checkpoint and changes nothing: a live run may own the swap
+    assert rd.model_dir(run) == run / ".model.old"
+    assert (run / ".model.tmp").is_dir() and not (run / "model").exists()
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)  # the writer recovers the swap
+    assert (run / "model" / "model.safetensors").exists() and rd.read_state(run / "model")["step"] == 2
     assert not (run / ".model.tmp").exists() and not (run / ".model.old").exists()
 
 
@@ -225,3 +234,49 @@ def test_a_tracker_that_cannot_run_is_a_usage_error_before_anything_is_written(t
     with pytest.raises(UsageError, match="unknown tracker" if name == "nope" else f"pip install {name}"):
         train(LineJob(), tmp_path / "run", OPTIM, log_with=name)
     assert not (tmp_path / "run").exists()
+
+
+class WritesAFile:
+    """Unpickling this calls open(path, "w"): what a crafted training_state.pt could run instead."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __reduce__(self):
+        return open, (str(self.path), "w")
+
+
+def test_resume_refuses_a_training_state_that_would_run_code_and_nothing_is_written(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
+    state, payload = run / "model" / rd.STATE, tmp_path / "written-by-the-payload"
+    torch.save({"optimizer": WritesAFile(payload), "scheduler": {}, "torch_rng": torch.get_rng_state(), "step": 1}, state)
+    torch.load(state, weights_only=False)  # the probe bites: plain unpickling runs it
+    assert payload.exists()
+    payload.unlink()
+    before = {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.name != LOCK_FILE}
+    with pytest.raises(CorruptDataError, match="training_state.pt is refused: it holds more than tensors"):
+        train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+    assert not payload.exists()
+    assert {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.name != LOCK_FILE} == before
+
+
+def test_a_corrupt_training_state_is_a_corrupt_data_error_naming_it(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
+    state = run / "model" / rd.STATE
+    state.write_bytes(state.read_bytes()[:100])  # truncated, as by a full disk
+    with pytest.raises(CorruptDataError, match=f"{state} is corrupt or truncated"):
+        train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+
+
+def test_a_second_run_into_a_folder_in_training_is_refused_naming_the_process(tmp_path):
+    run = tmp_path / "run"
+
+    def second_run_at_step_1(event):
+        if event["step"] == 1:
+            with pytest.raises(UsageError, match=f"run folder {run} is locked by process {os.getpid()}"):
+                train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
+
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), progress=second_run_at_step_1)
+    assert rd.read_state(run / "model")["step"] == 2
