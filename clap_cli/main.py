@@ -190,7 +190,7 @@ def rollout(
     from clap_core.sim.cameras import STATIC_CAMERAS
     from clap_core.sim.cameras import CameraConfig
     from clap_core.tasks.env import EnvConfig, TaskEnv
-    from clap_core.tasks.registry import is_free_text, resolve
+    from clap_core.tasks.registry import resolve_with_reason
 
     check_seed(seed, "--seed")
     if camera not in STATIC_CAMERAS:
@@ -200,14 +200,16 @@ def rollout(
     policy = policy or ("clap" if planner or actor else "rvt2" if checkpoint else "expert")
     if policy not in POLICIES:
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
-    variation = resolve(task)
+    variation, reason = resolve_with_reason(task)
     check_decoding(decoding)
     chosen = make_policy(policy, device=device, decoding=decoding, planner=planner, actor=actor, checkpoint=checkpoint)
     if policy == "expert":
         console.print("no checkpoints given (--planner/--actor or --checkpoint): running the scripted expert",
                       soft_wrap=True)
+    if reason is not None:
+        console.print(Text(f"free text read as {reason.explain()}"), soft_wrap=True)
     # free text goes to the policy as typed; the scene is the closest variation's
-    told = task if is_free_text(task) and policy != "expert" else None
+    told = task if reason is not None and policy != "expert" else None
     env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
     video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
     result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told)

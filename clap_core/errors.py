@@ -19,6 +19,14 @@ class UnknownTaskError(UsageError):
     pass
 
 
+class AmbiguousTaskError(UnknownTaskError):
+    """Free text that several variations fit equally; `candidates` are their ids."""
+
+    def __init__(self, message: str, candidates: tuple[str, ...] = ()):
+        super().__init__(message)
+        self.candidates = candidates
+
+
 class CorruptDataError(ClapError):
     pass
 

@@ -6,10 +6,14 @@ import difflib
 import importlib
 import pkgutil
 import re
+from typing import TYPE_CHECKING
 
 from ..errors import UnknownTaskError
 from .base import Task
 from .levels import LEVELS
+
+if TYPE_CHECKING:
+    from .instruction_resolver import Resolution
 
 _TASKS: dict[str, type[Task]] = {}
 _loaded = False
@@ -73,43 +77,31 @@ def _normalise(text: str) -> str:
     return re.sub(r"[^a-z0-9+]+", "_", text.lower()).strip("_")
 
 
-def is_free_text(name: str) -> bool:
-    """Whether `name` is a user's own words rather than a variation id or task name: `resolve` matches it to
-    the closest scene, but a language-conditioned policy is handed the words as typed."""
-    key = _normalise(name)
-    return key not in all_variations() and key not in {vid.partition("+")[0] for vid in all_variations()}
-
-
 def resolve(name: str) -> str:
+    """The variation id a user meant (see `resolve_with_reason`)."""
+    return resolve_with_reason(name)[0]
+
+
+def resolve_with_reason(name: str) -> tuple[str, "Resolution | None"]:
     """The variation id a user meant: an exact id (`open_drawer+0`), a task name (`open_drawer`, its
-    first variation), or free text ("open drawer", "the top drawer") matched to the closest variation
-    by its name and instructions. Unknown names raise UnknownTaskError with the closest suggestions."""
+    first variation), or free text ("pull open the lowest drawer") read by `instruction_resolver`, whose
+    Resolution (which words matched) comes with it. Unknown or ambiguous names raise UnknownTaskError with
+    the closest suggestions or the candidates."""
     ids = all_variations()
     key = _normalise(name)
     if key in ids:
-        return key
+        return key, None
     by_task = {vid.partition("+")[0]: vid for vid in reversed(ids)}
     if key in by_task:
-        return by_task[key]
-    # free text: score against each variation's name and canonical instruction
-    words = set(key.replace("+", "_").split("_")) - {"the", "a", "an", "to", "of", "on", "in"}
-    best, best_score = None, 0.0
-    for vid in ids:
-        task = make_task(vid)
-        text = _normalise(vid.partition("+")[0] + " " + " ".join(task.instructions()[:1]))
-        vocab = set(text.split("_"))
-        if not words:
-            break
-        score = len(words & vocab) / len(words) + 0.01 * difflib.SequenceMatcher(None, key, text).ratio()
-        if score > best_score:
-            best, best_score = vid, score
-    if best is not None and best_score >= 0.99:  # every word of the query appears
-        return best
-    suggestions = difflib.get_close_matches(key, ids + list(by_task), n=3, cutoff=0.3)
-    if best is not None and best_score >= 0.5 and best not in suggestions:
-        suggestions.insert(0, best)
-    hint = f"; did you mean {', '.join(suggestions[:3])}?" if suggestions else ""
-    raise UnknownTaskError(f"unknown task {name!r}{hint} (`clap tasks` lists them all)")
+        return by_task[key], None
+    if re.fullmatch(r"[a-z0-9_]+\+\d*", key):  # meant as an id: suggest ids, not instructions
+        suggestions = difflib.get_close_matches(key, ids, n=3, cutoff=0.6)
+        hint = f"; did you mean {', '.join(suggestions)}?" if suggestions else ""
+        raise UnknownTaskError(f"no task variation {name!r}{hint} (`clap tasks` lists them all)")
+    from .instruction_resolver import resolve_instruction
+
+    resolution = resolve_instruction(name)
+    return resolution.variation, resolution
 
 
 def select_variations(level: str, names: tuple[str, ...] = ()) -> list[str]:
