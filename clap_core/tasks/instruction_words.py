@@ -19,12 +19,12 @@ WEIGHTS = {"colour": 3.0, "position": 3.0, "number": 2.0, "object": 2.0, "action
 # Words that carry nothing about which scene is meant (articles, pronouns, politeness, prepositions). The
 # particles up, down, out and off stay: a drawer pulled out is opened, a lid folded down is closed.
 STOPWORDS = frozenset("""
-a an the this that these those it its it's them they their one ones other another each every some any
+a an the this that these those it its them they their one ones other another each every some any
 of on onto in into inside to toward towards at by for from with within over under upon
 and or then after before finally first next last also while when whose which where so
-is are be been being was were will would should could can may might must shall do does did done
+is are be been being was were will would should could may might must shall do does did done
 please pls kindly just now go try i you we me my your our robot arm gripper hand
-sure let lets let's want need like there here again all way order sequence sequentially
+sure let lets want need like there here again all way order sequence sequentially
 """.split())
 
 # Concept groups: the concept's name, its kind, and the words that mean it. Inflections (pushed, cubes)
