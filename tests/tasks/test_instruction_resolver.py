@@ -1,6 +1,8 @@
 """The free-text resolver: paraphrases a person would type reach the variation they mean, text that several
 variations fit equally is refused with the candidates, and text no instruction uses is a clear error."""
 
+import re
+
 import pytest
 
 from clap_core.errors import AmbiguousTaskError, UnknownTaskError
@@ -212,6 +214,6 @@ def test_text_several_variations_fit_equally_lists_them(text, candidates):
     ("close the navy drawer", "no variation clearly fits"),  # neither the drawer nor the navy button
 ])
 def test_text_no_variation_fits_is_a_usage_error(text, message):
-    with pytest.raises(UnknownTaskError, match=message) as info:
+    with pytest.raises(UnknownTaskError, match=re.escape(message)) as info:
         resolve(text)
     assert info.value.exit_code == 2
