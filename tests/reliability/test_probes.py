@@ -116,7 +116,7 @@ def test_a_torn_results_line_then_two_evaluations_give_the_uninterrupted_summary
     first = invoke(*EVALUATE, "--out", torn)
     assert first.stdout.count("torn last line") == 1
     second = invoke(*EVALUATE, "--out", torn)
-    assert "torn" not in second.stdout
+    assert "torn last line" not in second.stdout
     assert json.loads((torn / "summary.json").read_text()) == json.loads((whole / "summary.json").read_text())
     assert len(read_jsonl(results)) == 2
 
@@ -273,7 +273,10 @@ def test_a_results_folder_resumed_with_other_tasks_summarises_the_command_only(t
 
 def test_markup_in_the_task_text_and_the_video_path_is_printed_and_the_video_written(tmp_path):
     video = tmp_path / "a[b]" / "x[red].mp4"
-    result = invoke("rollout", "--task", "push the [/] button", "--max-steps", "1", "--render", video,
+    # without a colour the text fits every push_button variation: one error line that prints the text as typed
+    ambiguous = invoke("rollout", "--task", "push the [/] button", "--render", video, code=2)
+    assert "push the [/] button" in ambiguous.output and not video.exists()
+    result = invoke("rollout", "--task", "push the [/] maroon button", "--max-steps", "1", "--render", video,
                     "--video-size", "32", "--fps", "5")
     assert video.stat().st_size > 0 and len(imageio.mimread(video)) > 1
     assert str(video) in result.stdout.replace("\n", "")

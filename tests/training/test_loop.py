@@ -144,12 +144,12 @@ def test_resume_with_more_steps_extends_the_run_over_the_recomputed_schedule(tmp
     whole, short = tmp_path / "whole", tmp_path / "short"
     train(LineJob(), whole, OPTIM)
     train(LineJob(), short, dataclasses.replace(OPTIM, steps=6))
-    before = {p: p.stat().st_mtime_ns for p in short.rglob("*")}
+    before = {p: p.stat().st_mtime_ns for p in short.rglob("*") if p.name != LOCK_FILE}
     with pytest.raises(UsageError, match="another config"):  # a longer run, but not another one
         train(LineJob(), short, dataclasses.replace(OPTIM, steps=12, lr=0.01), resume=True)
     with pytest.raises(UsageError, match="at step 6, past the 4 steps"):
         train(LineJob(), short, dataclasses.replace(OPTIM, steps=4), resume=True)
-    assert {p: p.stat().st_mtime_ns for p in short.rglob("*")} == before
+    assert {p: p.stat().st_mtime_ns for p in short.rglob("*") if p.name != LOCK_FILE} == before
     train(LineJob(), short, OPTIM, resume=True)
     rows = [r for r in read_metrics(short) if "loss" in r]
     assert [r["step"] for r in rows] == list(range(1, 13))
