@@ -172,11 +172,13 @@ class Decoder:
 
     def _token_classes(self) -> tuple[list[str], torch.Tensor, torch.Tensor]:
         """Each token's first character class (see `_char_class`), which tokens are digits, and which are
-        special tokens other than the end of text (their names would pass for text: "<|image_pad|>")."""
+        special tokens other than the end of text (their names would pass for text: "<|image_pad|>"); also
+        whether all of a token's characters may stand in a text string (`_text_tokens`, for drafts)."""
         if not hasattr(self, "_classes"):
             tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
             pieces = [tokenizer.decode([i]) if i < len(tokenizer) else "" for i in range(vocab)]
             self._classes = [_char_class(p[0]) if p else "" for p in pieces]
+            self._text_tokens = [bool(p) and all(c in _TEXT_CHARS for c in p) for p in pieces]
             self._digits = torch.tensor([p.isdigit() for p in pieces])
             self._special = torch.tensor([i >= len(tokenizer) for i in range(vocab)])
             self._special[[i for i in tokenizer.added_tokens_decoder if i < vocab and i != self.encoder.eos_id]] = True
@@ -316,19 +318,11 @@ class Decoder:
                 start = int(hits[-1]) + n
                 draft = []
                 for t in context[start:start + self.draft_tokens]:
-                    if t >= len(classes) or special[t] or not self._is_text_token(t):
+                    if t >= len(classes) or special[t] or not self._text_tokens[t]:
                         break
                     draft.append(t)
                 return draft
         return []
-
-    def _is_text_token(self, token: int) -> bool:
-        """Whether a token's characters may all stand inside a text string of the answer."""
-        if not hasattr(self, "_text_tokens"):
-            tokenizer, vocab = self.encoder.tokenizer, self.model.config.get_text_config().vocab_size
-            pieces = [tokenizer.decode([i]) if i < len(tokenizer) else "" for i in range(vocab)]
-            self._text_tokens = [bool(p) and all(c in _TEXT_CHARS for c in p) for p in pieces]
-        return self._text_tokens[token]
 
 
 def _char_class(char: str) -> str:

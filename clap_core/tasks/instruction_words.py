@@ -39,7 +39,7 @@ _GROUPS: list[tuple[str, str, str]] = [
     ("close", "action", "close shut seal"),
     ("grasp", "action", "grasp grab grip take pick seize hold get fetch clutch snatch"),
     ("lift", "action", "lift raise hoist elevate flip"),
-        ("put", "action", "put place set leave stash stow store move drop deposit insert bring carry transfer "
+    ("put", "action", "put place set leave stash stow store move drop deposit insert bring carry transfer "
                       "clear"),
     ("stack", "action", "stack pile heap nest"),
     ("screw", "action", "screw twist fit install"),
