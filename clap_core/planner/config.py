@@ -48,6 +48,10 @@ class PlannerConfig:
     # the object library's scenes (`clap collect --library-scenes`), part of no level, join the object-position
     # data when the data folder holds them: the grounding corpus that stands in for a VLM's pretraining
     object_library: bool = True
+    object_library_weight: float = 1.0  # its passes per epoch, as the other sources' weights
+    # False: the library's answers train the pointer only, not the text, so its names and colours never become
+    # words the language model writes (they still form the pointer's queries)
+    object_library_text_loss: bool = True
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
     followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
     augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)
@@ -68,7 +72,8 @@ class PlannerConfig:
         problems = []
         if self.image_size < 28 or self.image_size % 28:
             problems.append(f"image_size must be a positive multiple of 28, got {self.image_size}")
-        for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "temperature",
+        for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "object_library_weight",
+                     "temperature",
                      "pointer_weight"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must not be negative, got {getattr(self, name)}")

@@ -40,7 +40,8 @@ class Encoder:
         return self.tokenizer(answer, add_special_tokens=False)["input_ids"] + [self.eos_id]
 
     def training_batch(self, conversations: list[Conversation]) -> dict[str, torch.Tensor]:
-        """Right-padded prompt + answer sequences with labels on the answer tokens; the images of all
+        """Right-padded prompt + answer sequences with labels on the answer tokens (none where the
+        conversation's `text_loss` is off); the images of all
         conversations that have them, in order; pointer_rows, pointer_tokens (the batch row and position of
         the token before each point value's first digit), pointer_images (its top view's index among the
         batch's images) and pointer_targets ((Q, 3, 2) pixels)."""
@@ -55,7 +56,8 @@ class Encoder:
                    "attention_mask": torch.ones(prompt_len + len(answer), dtype=torch.long),
                    "mm_token_type_ids": torch.cat([inputs["mm_token_type_ids"][0],
                                                    torch.zeros(len(answer), dtype=inputs["mm_token_type_ids"].dtype)]),
-                   "labels": torch.cat([torch.full((prompt_len,), IGNORE), answer])}
+                   "labels": torch.cat([torch.full((prompt_len,), IGNORE),
+                                        answer if conv.text_loss else torch.full_like(answer, IGNORE)])}
             rows.append(row)
             for key in vision:
                 if key in inputs:

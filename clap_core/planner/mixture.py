@@ -6,7 +6,8 @@
   episode's metadata without rendering anything;
 - language plans: round-1 conversations for every instruction paraphrase and plan paraphrase, at a
   position in the plan drawn per epoch (the previous step decides the sub-task asked for);
-- object positions: views -> the named objects' pixels.
+- object positions: views -> the named objects' pixels, from the training levels' scenes and, as its own
+  source, the object library's.
 
 A weight is how many passes over its dataset one epoch makes: 1 takes every sample once, 0.5 a seeded
 half (redrawn each epoch), 2 every sample twice.
@@ -108,10 +109,11 @@ class LanguagePlanConversations(torch.utils.data.Dataset):
 
 
 class ObjectConversations(torch.utils.data.Dataset):
-    """The object-position scenes: named objects -> their pixels (objects outside the box left out)."""
+    """The object-position scenes: named objects -> their pixels (objects outside the box left out).
+    `text_loss` False: the answers train the pointer only (their names still form its queries)."""
 
-    def __init__(self, scenes: ObjectPositionDataset):
-        self.scenes = scenes
+    def __init__(self, scenes: ObjectPositionDataset, text_loss: bool = True):
+        self.scenes, self.text_loss = scenes, text_loss
 
     def __len__(self) -> int:
         return len(self.scenes)
@@ -121,7 +123,7 @@ class ObjectConversations(torch.utils.data.Dataset):
         objects = {name: _pixels(px, self.scenes.geometry)
                    for name, px, inside in zip(s["object_names"], s["object_pixels"], s["object_inside"]) if inside}
         return Conversation("objects", prompts.objects_prompt(list(objects)), prompts.objects_answer(objects),
-                            images=s["views_rgb"], target={"objects": objects})
+                            images=s["views_rgb"], target={"objects": objects}, text_loss=self.text_loss)
 
 
 class Mixture(torch.utils.data.Dataset):

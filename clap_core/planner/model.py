@@ -175,7 +175,10 @@ def answer_only(inputs: dict) -> tuple[dict, torch.Tensor]:
 
 
 def answer_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """The mean cross-entropy over the answer tokens (transformers' causal-LM loss, on the kept logits)."""
+    """The mean cross-entropy over the answer tokens (transformers' causal-LM loss, on the kept logits); zero,
+    still in the graph, for a batch whose answers all train the pointer only."""
+    if targets.numel() == 0:
+        return logits.float().sum() * 0
     return torch.nn.functional.cross_entropy(logits.float(), targets)
 
 

@@ -46,6 +46,7 @@ class Conversation:
     answer: str
     images: torch.Tensor | None = None  # (3 views, 3, R, R) RGB in [0, 1]
     target: dict = field(default_factory=dict)
+    text_loss: bool = True  # False: the answer only teacher-forces the pointer's queries, its tokens train nothing
 
 
 class PlannerOutputError(ClapError):

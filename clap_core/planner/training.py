@@ -86,10 +86,10 @@ class PlannerJob:
         for episode in sources["steps"][0].trajectories.episodes.values():
             variations.add(episode.id)
             names |= {name for kf in episode.keyframes for name in kf.objects}
-        if "object_positions" in sources:
-            for scene in sources["object_positions"][0].scenes.scenes:
-                variations.add(f"{scene.task}+{scene.variation}")
-                names |= set(scene.objects)
+        for scene in (scene for name in ("object_positions", "object_library") if name in sources
+                      for scene in sources[name][0].scenes.scenes):
+            variations.add(f"{scene.task}+{scene.variation}")
+            names |= set(scene.objects)
         return {"variations": sorted(variations), "objects": sorted(names)}
 
     # --- the model
@@ -128,12 +128,13 @@ class PlannerJob:
         cache = root / CACHE_FOLDER if cfg.view_cache else None
         return TrajectoryDataset(root, traj, cache=cache, files=files)
 
-    def _object_variations(self) -> set[str]:
-        levels = {v for level in self.config.object_levels for v in level_variations(level)}
-        return levels | {LIBRARY_ID} if self.config.object_library else levels
+    def _level_variations(self) -> set[str]:
+        return {v for level in self.config.object_levels for v in level_variations(level)}
 
-    def _object_scenes(self, root: Path, files) -> ObjectPositionDataset:
-        wanted = self._object_variations()
+    def _object_variations(self) -> set[str]:
+        return self._level_variations() | {LIBRARY_ID} if self.config.object_library else self._level_variations()
+
+    def _object_scenes(self, root: Path, files, wanted: set[str]) -> ObjectPositionDataset:
         rows = [r for r in Dataset(root).index("object_scenes") if r["id"] in wanted]
         chosen = [r["file"] for r in rows] if files is None else sorted(set(files) & {r["file"] for r in rows})
         cache = root / CACHE_FOLDER if self.config.view_cache else None
@@ -151,8 +152,14 @@ class PlannerJob:
                 sources["language_plans"] = (LanguagePlanConversations(plans, options, cfg.seed),
                                              cfg.language_plan_weight)
             if cfg.object_positions:
-                scenes = ObjectConversations(self._object_scenes(self.data_dir, self.files["object_scenes"][0]))
-                sources["object_positions"] = (scenes, cfg.object_position_weight)
+                files = self.files["object_scenes"][0]
+                sources["object_positions"] = (
+                    ObjectConversations(self._object_scenes(self.data_dir, files, self._level_variations())),
+                    cfg.object_position_weight)
+                if cfg.object_library:
+                    sources["object_library"] = (
+                        ObjectConversations(self._object_scenes(self.data_dir, files, {LIBRARY_ID}),
+                                            text_loss=cfg.object_library_text_loss), cfg.object_library_weight)
             self._train = Mixture(sources, cfg.seed)
         return self._train
 
@@ -167,7 +174,7 @@ class PlannerJob:
         if cfg.reason_plan:
             sources["plans"] = TrajectoryPlanConversations(trajectories, options)
         if cfg.object_positions and Dataset(root).index("object_scenes") and scenes != []:
-            sources["objects"] = ObjectConversations(self._object_scenes(root, scenes))
+            sources["objects"] = ObjectConversations(self._object_scenes(root, scenes, self._object_variations()))
         # a seeded subset of each kind: validation generates, which costs far more than a training step
         return Mixture({name: (ds, min(1.0, cfg.val_samples / max(1, len(ds)))) for name, ds in sources.items()},
                        cfg.seed)

@@ -131,9 +131,23 @@ def test_the_object_library_joins_the_object_positions_and_the_recorded_vocabula
     list(collect(data, CollectConfig(library_scenes=2, seed=5000, image_size=64))[1])
     config = _config(object_positions=True, val_fraction=0.0)  # every scene trains
     with_library, without = build_job(data, config), build_job(data, dataclasses.replace(config, object_library=False))
-    assert with_library.train_dataset().counts()["object_positions"] == without.train_dataset().counts()["object_positions"] + 2
+    counts = with_library.train_dataset().counts()
+    assert counts["object_library"] == 2 and "object_library" not in without.train_dataset().counts()
+    assert counts["object_positions"] == without.train_dataset().counts()["object_positions"]
     vocabulary = with_library.grounding_vocabulary()
     assert LIBRARY_ID in vocabulary["variations"] and LIBRARY_ID not in without.grounding_vocabulary()["variations"]
-    library_names = {n for s in with_library.train_dataset().sources["object_positions"][0].scenes.scenes
-                     if s.id == LIBRARY_ID for n in s.objects}
+    library_names = {n for s in with_library.train_dataset().sources["object_library"][0].scenes.scenes for n in s.objects}
     assert library_names and library_names <= set(vocabulary["objects"])
+    # pointer only: the library's answers carry no label, yet their names still query the pointer, and a batch of
+    # them alone has a finite loss that reaches the pointer head
+    pointer_only = build_job(data, dataclasses.replace(config, pointer_head=True, object_library_text_loss=False,
+                                                       object_library_weight=2.0))
+    library = pointer_only.train_dataset().sources["object_library"][0]
+    assert pointer_only.train_dataset().counts()["object_library"] == 4
+    batch = pointer_only.collate([library[0], library[1]])
+    assert (batch["labels"] == -100).all() and len(batch["pointer_tokens"]) > 0
+    model = pointer_only.build_model()
+    loss, parts = pointer_only.loss(model, batch)
+    loss.backward()
+    assert parts["text_loss"] == 0 and parts["pointer_loss"] > 0
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.head.parameters())
