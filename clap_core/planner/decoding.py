@@ -13,7 +13,9 @@ tokens as the longest answer it allows has characters, so no answer is cut off.
 Forced text costs no forward pass of its own: the loop (`Decoder._constrained`, on the model's KV cache)
 appends what the grammar forces (keys, punctuation) to the chosen token, and, for a planner with a pointer
 head, the digits of a point value as the pointer reads them (its query is the hidden state of the token
-before the first digit, as in training), then feeds all of it in one forward. The answer is kept in the
+before the first digit, as in training), then feeds all of it in one forward. The answer's forced opening
+('{"objects') is fed with the prompt, and a forced close after the last point value (the keypoint's ']]}')
+is written without a forward. The answer is kept in the
 tokenizer's own tokenization of its text (the prefix that re-tokenizing changes is fed again), the one
 training used. `free` is plain transformers generation with the strict parser (and the pointer's readout
 written in afterwards), which is how the raw parse rate stays measurable.
@@ -192,11 +194,17 @@ class Decoder:
         classes, _, _ = self._token_classes()
         probe = matcher.fork()
         probe.accept_string(forced)
-        probe.fill_next_token_bitmask(bitmask)
-        allowed = torch.ones(len(classes))
-        xgrammar.apply_token_bitmask_inplace(allowed[None], bitmask)
         last = _char_class(forced[-1])
-        return all(classes[i] != last for i in torch.nonzero(allowed > 0).flatten().tolist())
+        return all(classes[i] != last for i in torch.nonzero(self._allowed(probe, bitmask)).flatten().tolist())
+
+    def _allowed(self, matcher, bitmask) -> torch.Tensor:
+        """Which tokens the grammar allows next (a boolean per token of the vocabulary)."""
+        import xgrammar
+
+        matcher.fill_next_token_bitmask(bitmask)
+        allowed = torch.ones(self.model.config.get_text_config().vocab_size)
+        xgrammar.apply_token_bitmask_inplace(allowed[None], bitmask)
+        return allowed > 0
 
     def _constrained(self, conversation: Conversation, inputs: dict, sample: bool) -> Answer:
         import xgrammar
@@ -211,11 +219,15 @@ class Decoder:
         points = self.pointer and conversation.images is not None
         cache, prompt_length = DynamicCache(), inputs["input_ids"].shape[1]
         vlm.model.rope_deltas = None  # a text-only prompt must not decode at an earlier prompt's M-RoPE offset
+        # the answer's forced opening ('{"objects') rides on the prompt's forward
+        text = self._jump_forward(matcher, bitmask, "")
+        head = tokenizer(text, add_special_tokens=False)["input_ids"] if text else []
+        prefill = _appended(inputs, head)
         if points:
-            out, grids = self.model.prefill(inputs, **{_CACHE: cache})
+            out, grids = self.model.prefill(prefill, **{_CACHE: cache})
         else:
-            out = vlm(**inputs, use_cache=True, **{_CACHE: cache})
-        state = {"out": out, "fed": [], "forwards": 1}  # fed: the answer's tokens in the cache
+            out = vlm(**prefill, use_cache=True, **{_CACHE: cache})
+        state = {"out": out, "fed": head, "forwards": 1}  # fed: the answer's tokens in the cache
 
         def feed(ids: list[int]) -> None:
             """Put `ids` (the answer's tokens) in the cache: crop to the prefix it shares with them, feed the rest."""
@@ -231,7 +243,7 @@ class Decoder:
         def feed_text() -> None:  # the answer so far in the tokenization training used
             feed(tokenizer(text, add_special_tokens=False)["input_ids"])
 
-        text, chosen, closing_point = "", 0, False
+        chosen, closing_point = 0, False
         prompt_ids = inputs["input_ids"][0].tolist()
         verified = None  # the logits after the last accepted draft token, computed by the verifying forward
         budget = longest_answer(conversation.kind, self.image_size, self.options) + 1
@@ -246,7 +258,7 @@ class Decoder:
             if matcher.is_terminated():
                 break
             text += tokenizer.decode([token])
-            forced = self._jump_forward(matcher, bitmask)
+            forced = self._jump_forward(matcher, bitmask, text)
             text += forced
             if not forced and not (points and text.endswith(POINT_START)):
                 draft = [] if sample else self._draft(prompt_ids + state["fed"] + [token])
@@ -260,7 +272,7 @@ class Decoder:
                         break
                     matcher.accept_token(d)
                     chosen, accepted, text = chosen + 1, accepted + 1, text + tokenizer.decode([d])
-                    forced = self._jump_forward(matcher, bitmask)
+                    forced = self._jump_forward(matcher, bitmask, text)
                     if forced or matcher.is_terminated():
                         break
                 unused = len(draft) - accepted
@@ -279,6 +291,10 @@ class Decoder:
                 digits = rewrite_points("[[0,0],[0,0],[0,0]]", [pixels])[2:-2]  # "u,v],[u,v],[u,v"
                 matcher.accept_string(digits)
                 text += digits
+                ending = self._forced_ending(matcher, bitmask)
+                if ending is not None:  # the keypoint closes the answer: nothing left for the model to choose
+                    text += ending
+                    break
                 feed_text()
                 closing_point = True
         return Answer(text, text, chosen, state["forwards"])
@@ -294,14 +310,31 @@ class Decoder:
             logits[banned] = float("-inf")
         return self._choose(logits, sample)
 
-    def _jump_forward(self, matcher, bitmask) -> str:
-        """The text the grammar forces next, accepted, when the answer's tokenization stays the tokenizer's own
-        after it (else "": the model writes it token by token)."""
+    def _jump_forward(self, matcher, bitmask, text: str) -> str:
+        """The text the grammar forces after `text`, accepted, as far as the answer's tokenization stays the
+        tokenizer's own: all of it where what follows must start a new pre-token, else up to the start of its
+        last pre-token (the model writes the rest token by token: it may merge with what comes next)."""
         forced = matcher.find_jump_forward_string()
-        if forced and self._ends_a_word(matcher, forced, bitmask):
+        if forced and not self._ends_a_word(matcher, forced, bitmask):
+            pieces = self.encoder.tokenizer.backend_tokenizer.pre_tokenizer.pre_tokenize_str(text + forced)
+            forced = forced[:max(0, pieces[-1][1][0] - len(text))]
+        if forced:
             matcher.accept_string(forced)
-            return forced
-        return ""
+        return forced
+
+    def _forced_ending(self, matcher, bitmask) -> str | None:
+        """After a point value's digits: the text that must close the answer (accepted), where the grammar
+        allows nothing else up to the end of text; None where the model still has a choice."""
+        probe = matcher.fork()
+        ending = "]]"
+        probe.accept_string(ending)
+        ending += probe.find_jump_forward_string()
+        probe.accept_string(ending[2:])
+        allowed = self._allowed(probe, bitmask)
+        if not (allowed[self.encoder.eos_id] and int(allowed.sum()) == 1):
+            return None
+        matcher.accept_string(ending)
+        return ending
 
     def _draft(self, context: list[int]) -> list[int]:
         """Prompt lookup: the tokens that followed the latest earlier occurrence of the context's last
@@ -323,6 +356,20 @@ class Decoder:
                     draft.append(t)
                 return draft
         return []
+
+
+def _appended(inputs: dict, ids: list[int]) -> dict:
+    """Prompt inputs with answer tokens `ids` after the prompt."""
+    if not ids:
+        return inputs
+    new = torch.tensor([ids], device=inputs["input_ids"].device)
+    out = dict(inputs)
+    out["input_ids"] = torch.cat([inputs["input_ids"], new], 1)
+    for key in ("attention_mask", "mm_token_type_ids"):
+        if key in inputs:
+            fill = torch.full_like(new, 1 if key == "attention_mask" else 0, dtype=inputs[key].dtype)
+            out[key] = torch.cat([inputs[key], fill], 1)
+    return out
 
 
 def _char_class(char: str) -> str:

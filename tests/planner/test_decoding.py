@@ -63,6 +63,27 @@ def test_prompt_lookup_drafts_change_no_greedy_answer_and_save_forwards(untraine
     assert saved > 0  # even an untrained model repeats itself: its own earlier tokens are drafts too
 
 
+def test_a_step_answers_forced_opening_rides_on_the_prefill_and_its_forced_close_costs_no_forward(untrained):
+    fed, vlm = [], untrained.model.vlm
+    tokenizer = untrained.encoder.tokenizer
+
+    def recording(*args, **kwargs):
+        fed.append(tokenizer.decode(kwargs["input_ids"][0]))
+        return forward(*args, **kwargs)
+
+    forward, vlm.forward = vlm.forward, recording
+    try:
+        answer = untrained.decoder.answer(_conversations()["step"])
+    finally:
+        vlm.forward = forward
+    assert answer.forwards == len(fed)
+    assert fed[0].endswith('<|im_start|>assistant\n{"objects')  # the prompt and the answer's opening
+    # the last forward reads the keypoint's query (the token before its first digit); its digits and the
+    # closing ']]}' are written without one
+    assert fed[-1].endswith('"keypoint":[[') and answer.text.endswith("]]}")
+    prompts.parse_round2(answer.text, IMAGE_SIZE, untrained.config.prompt_options)
+
+
 def test_the_same_seed_gives_the_same_answer(untrained):
     conv = _conversations()["step"]
     assert untrained.decoder.answer(conv, sample=True, seed=4).text == untrained.decoder.answer(conv, sample=True, seed=4).text
