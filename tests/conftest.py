@@ -1,8 +1,16 @@
-import pytest
+"""Shared fixtures. The README's `pytest` runs the suite on pytest-xdist workers (pyproject's addopts); each
+worker takes its share of the cores for torch and OpenMP, so two workers on two cores do not each spin two."""
 
-from clap_core.data.collect import CollectConfig, collect
-from clap_core.sim.cameras import CameraConfig
-from clap_core.tasks.env import EnvConfig
+import os
+
+if "PYTEST_XDIST_WORKER_COUNT" in os.environ:  # set before torch is imported; child processes inherit it
+    os.environ["OMP_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
+
+import pytest  # noqa: E402
+
+from clap_core.data.collect import CollectConfig, collect  # noqa: E402
+from clap_core.sim.cameras import CameraConfig  # noqa: E402
+from clap_core.tasks.env import EnvConfig  # noqa: E402
 
 TWO_TASKS = ("push_button+0", "open_drawer+0")
 

@@ -15,6 +15,8 @@ from clap_core.evaluation.protocol import EvalConfig, evaluate, read_results
 from clap_core.evaluation.summary import write_summary
 from clap_core.policy.expert import ExpertPolicy
 
+pytestmark = pytest.mark.xdist_group("test_parallel_ray")  # one xdist worker builds the local Ray cluster once
+
 SMALL = dict(tasks=("push_button+0",), seeds=(200, 300), episodes=2, image_size=32)
 
 

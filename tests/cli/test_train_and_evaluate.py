@@ -11,6 +11,8 @@ from typer.testing import CliRunner
 
 from clap_cli.main import app
 
+pytestmark = pytest.mark.xdist_group("test_train_and_evaluate")  # one xdist worker builds the trained runs once
+
 runner = CliRunner()
 TASKS = "push_button+0,open_drawer+0"  # the variations of the two_task_dataset fixture (tests/conftest.py)
 PLANNER_YAML = """model: tiny

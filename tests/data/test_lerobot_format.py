@@ -15,6 +15,8 @@ from clap_cli.main import app
 from clap_core.data.collect import CollectConfig, collect
 from clap_core.data.dataset import Dataset
 
+pytestmark = pytest.mark.xdist_group("test_lerobot_format")  # one xdist worker builds the exported dataset once
+
 runner = CliRunner()
 
 

@@ -15,6 +15,8 @@ from clap_core.training import OptimConfig, read_metrics, train
 
 from .conftest import IMAGE_SIZE
 
+pytestmark = pytest.mark.xdist_group("test_training")  # one xdist worker builds the overfit run once
+
 
 def _config(**changes) -> PlannerConfig:
     values = dict(image_size=IMAGE_SIZE, pointer_head=True, language_plans=False, object_positions=False, augment=False,

@@ -34,6 +34,8 @@ from clap_core.files import append_jsonl, read_jsonl
 from clap_core.folder_lock import LOCK_FILE
 from clap_core.parallel import run_jobs
 
+pytestmark = pytest.mark.xdist_group("test_probes")  # one xdist worker builds the probed dataset once
+
 runner = CliRunner()
 COLLECT = ["--tasks", "push_button+4", "--episodes-per-variation", "2", "--image-size", "32",
            "--followup-observations", "1"]
