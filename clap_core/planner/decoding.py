@@ -23,7 +23,9 @@ written in afterwards), which is how the raw parse rate stays measurable.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
+
 import torch
 
 from ..errors import UsageError
@@ -261,7 +263,8 @@ class Decoder:
             forced = self._jump_forward(matcher, bitmask, text)
             text += forced
             if not forced and not (points and text.endswith(POINT_START)):
-                draft = [] if sample else self._draft(prompt_ids + state["fed"] + [token])
+                draft = [] if sample else self._draft(prompt_ids + state["fed"] + [token], state["fed"] + [token],
+                                                      text, conversation.prompt)
                 feed(state["fed"] + [token] + draft)
                 if not draft:
                     continue
@@ -336,26 +339,47 @@ class Decoder:
         matcher.accept_string(ending)
         return ending
 
-    def _draft(self, context: list[int]) -> list[int]:
+    def _draft(self, context: list[int], answer: list[int], text: str, prompt_text: str) -> list[int]:
         """Prompt lookup: the tokens that followed the latest earlier occurrence of the context's last
         DRAFT_MATCH (down to one) tokens - a step instruction or an object name copied from the prompt's task
-        and plan - up to DRAFT_TOKENS of them, stopping before any token that is not free text."""
+        and plan - up to DRAFT_TOKENS of them, stopping before any token that is not free text. Where no
+        tokens match, the word the answer is in the middle of, looked up in the prompt's text (`_word_draft`)."""
         if self.draft_tokens == 0:
             return []
-        classes, _, special = self._token_classes()
         ids = torch.tensor(context)
         for n in range(min(DRAFT_MATCH, len(context) - 1), 0, -1):
             windows = ids.unfold(0, n, 1)[:-1]  # every earlier n-gram (the last one is the context's own end)
             hits = torch.nonzero((windows == ids[-n:]).all(1)).flatten()
             if len(hits):
                 start = int(hits[-1]) + n
-                draft = []
-                for t in context[start:start + self.draft_tokens]:
-                    if t >= len(classes) or special[t] or not self._text_tokens[t]:
-                        break
-                    draft.append(t)
-                return draft
-        return []
+                return self._text_only(context[start:start + self.draft_tokens])
+        return self._word_draft(answer, text, prompt_text)
+
+    def _word_draft(self, answer: list[int], text: str, prompt_text: str) -> list[int]:
+        """A name begun without the space the prompt writes before it ('"b' of ' button', other tokens than
+        the prompt's): the prompt's text after its first word that starts with the answer's last letters (the
+        task names its objects first), tokenized with the answer; the tokens past the answer's own, where its
+        tokens stay the same."""
+        word = re.search(r"[A-Za-z]+$", text)
+        hit = re.search(r"(?<![A-Za-z])" + word.group(), prompt_text) if word else None
+        if hit is None:
+            return []
+        after = prompt_text[hit.end():hit.end() + TEXT_CHARS]
+        after = after[:next((i for i, c in enumerate(after) if c not in _TEXT_CHARS), len(after))]
+        ids = self.encoder.tokenizer(text + after, add_special_tokens=False)["input_ids"]
+        if ids[:len(answer)] != answer:
+            return []
+        return self._text_only(ids[len(answer):len(answer) + self.draft_tokens])
+
+    def _text_only(self, tokens: list[int]) -> list[int]:
+        """`tokens` up to the first that is not free text (a special token, a quote, a bracket)."""
+        classes, _, special = self._token_classes()
+        draft = []
+        for t in tokens:
+            if t >= len(classes) or special[t] or not self._text_tokens[t]:
+                break
+            draft.append(t)
+        return draft
 
 
 def _appended(inputs: dict, ids: list[int]) -> dict:

@@ -84,6 +84,15 @@ def test_a_step_answers_forced_opening_rides_on_the_prefill_and_its_forced_close
     prompts.parse_round2(answer.text, IMAGE_SIZE, untrained.config.prompt_options)
 
 
+def test_a_name_begun_without_the_prompts_space_is_drafted_from_the_prompts_words(untrained):
+    decoder, tokenizer = untrained.decoder, untrained.encoder.tokenizer
+    text = '{"objects":{"b'
+    answer = tokenizer(text, add_special_tokens=False)["input_ids"]
+    draft = decoder._word_draft(answer, text, "push the button with the red base, then stop")
+    assert tokenizer.decode(answer + draft).startswith('{"objects":{"button with the red')
+    assert decoder._word_draft(answer, text, "open the drawer") == []  # no word of the prompt starts so
+
+
 def test_the_same_seed_gives_the_same_answer(untrained):
     conv = _conversations()["step"]
     assert untrained.decoder.answer(conv, sample=True, seed=4).text == untrained.decoder.answer(conv, sample=True, seed=4).text
