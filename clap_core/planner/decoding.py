@@ -319,8 +319,9 @@ class Decoder:
         last pre-token (the model writes the rest token by token: it may merge with what comes next)."""
         forced = matcher.find_jump_forward_string()
         if forced and not self._ends_a_word(matcher, forced, bitmask):
-            pieces = self.encoder.tokenizer.backend_tokenizer.pre_tokenizer.pre_tokenize_str(text + forced)
-            forced = forced[:max(0, pieces[-1][1][0] - len(text))]
+            pre_tokenizer = self.encoder.tokenizer.backend_tokenizer.pre_tokenizer
+            pieces = pre_tokenizer.pre_tokenize_str(text + forced) if pre_tokenizer is not None else []
+            forced = forced[:max(0, pieces[-1][1][0] - len(text))] if pieces else ""
         if forced:
             matcher.accept_string(forced)
         return forced
@@ -330,7 +331,8 @@ class Decoder:
         allows nothing else up to the end of text; None where the model still has a choice."""
         probe = matcher.fork()
         ending = "]]"
-        probe.accept_string(ending)
+        if not probe.accept_string(ending):
+            return None
         ending += probe.find_jump_forward_string()
         probe.accept_string(ending[2:])
         allowed = self._allowed(probe, bitmask)
