@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # CLAP end to end on 2 CPU cores (about three hours): collect a small training set of three tasks (8 training
-# variations) with 200 object-position scenes per variation (what grounds the planner; LIBRARY_SCENES=N adds the
-# object library's task-agnostic scenes), fine-tune the tiny planner, train the tiny actor and the RVT-2
+# variations) with 200 object-position scenes per variation and 600 scenes of the object library in every palette
+# colour (what grounds the planner's pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
 # baseline on the same data, then
 # score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
 # planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those 8 L1 variations and the 8 L2
@@ -14,7 +14,7 @@ set -euo pipefail
 OUT=${OUT:-runs/cpu-recipe}
 EPISODES=${EPISODES:-10}          # demonstrations per training variation (GemBench's paper setting: 20 or 100)
 OBJECT_SCENES=${OBJECT_SCENES:-200}  # per variation, from seed 1000 on: no scene of a test seed (200, 300)
-LIBRARY_SCENES=${LIBRARY_SCENES:-0}  # the object library's scenes, from seed 5000 on: measured to hurt L2 at this scale (bench/results/cpu_recipe/2026-12-18)
+LIBRARY_SCENES=${LIBRARY_SCENES:-600}  # the object library's scenes (every palette colour), from seed 5000 on: the pointer's grounding corpus
 IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
 WORKERS=${WORKERS:-2}
 # what the measured run used; the three trainings share the 2 cores for about an hour and a half (RVT-2's two

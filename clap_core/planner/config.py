@@ -88,6 +88,9 @@ class PlannerConfig:
             bad = [lvl for lvl in getattr(self, name) if lvl not in LEVEL_CHOICES]
             if bad or not getattr(self, name):
                 problems.append(f"{name} lists levels among {', '.join(LEVEL_CHOICES)}, got {list(getattr(self, name))}")
+        if not self.object_library_text_loss and not self.pointer_head:
+            problems.append("object_library_text_loss false leaves the library's scenes only the pointer's loss: "
+                            "it needs pointer_head")
         if self.pointer_offsets and not self.pointer_head:
             problems.append("pointer_offsets refines the pointer head's readout: it needs pointer_head")
         if self.pointer_head and self.model != "tiny":

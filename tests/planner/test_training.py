@@ -107,6 +107,8 @@ def test_bad_inputs_are_usage_errors_before_anything_is_written(data_dir, tmp_pa
         build_job(data_dir, _config(object_positions=True, object_levels=("l4",)))
     with pytest.raises(UsageError, match="--no-language-plans"):
         resolve_planner_config("cpu", no_reason_plan=True)
+    with pytest.raises(UsageError, match="needs pointer_head"):  # the library's scenes would train nothing
+        _config(pointer_head=False, object_library_text_loss=False)
     assert list(tmp_path.iterdir()) == [tmp_path / "empty"] and not any((tmp_path / "empty").iterdir())
 
 
