@@ -1,5 +1,6 @@
 """Every variation of every level: the scripted expert solves it within the protocol's 25 actions, the
-success check is not fooled by the untouched scene, and the keyframes follow the language plan."""
+success check is not fooled by the untouched scene, and the keyframes follow the language plan (checked on
+each variation's first seed, in the same run: an expert episode is most of this suite's time)."""
 
 import pytest
 
@@ -22,7 +23,10 @@ def run_expert(env) -> list:
 
 
 @pytest.mark.parametrize("variation", list(SEEDS))
-def test_expert_solves_variation(variation, small_env_config):
+def test_expert_solves_variation_following_its_language_plan(variation, small_env_config):
+    """On every seed: no success before acting, the expert's keyframes within the step limit, success on at
+    least 95% of the seeds; on the first seed the keyframes' step instructions are the plan's steps in order,
+    each tagged with its sub-task, and each names its task-related objects."""
     env = TaskEnv(variation, small_env_config)
     solved = []
     for seed in SEEDS[variation]:
@@ -31,22 +35,18 @@ def test_expert_solves_variation(variation, small_env_config):
         keyframes = run_expert(env)
         assert len(keyframes) <= MAX_KEYFRAMES, f"{variation} seed {seed}: {len(keyframes)} keyframes"
         solved.append(env.success())
+        if len(solved) == 1:
+            assert_follows_plan(env, keyframes)
     env.close()
     assert sum(solved) / len(solved) >= 0.95, f"{variation}: the expert succeeded on {sum(solved)}/{len(solved)} seeds"
 
 
-@pytest.mark.parametrize("variation", list(SEEDS))
-def test_expert_steps_follow_language_plan(variation, small_env_config):
-    """The keyframes' step instructions are the plan's steps in order, each tagged with its sub-task."""
-    env = TaskEnv(variation, small_env_config)
-    env.reset(0)
-    keyframes = run_expert(env)
+def assert_follows_plan(env, keyframes) -> None:
     tagged = [(kf.subtask, kf.step) for kf in keyframes]
     seen = [t for i, t in enumerate(tagged) if i == 0 or tagged[i - 1] != t]
     plan = env.task.plan()
-    assert seen == [(i, step) for i, sub in enumerate(plan.subtasks) for step in sub]
+    assert seen == [(i, step) for i, sub in enumerate(plan.subtasks) for step in sub], f"{env.task.id} seed {env.seed}"
     assert all(kf.objects for kf in keyframes), "every keyframe names its task-related objects"
-    env.close()
 
 
 @pytest.mark.parametrize("variation", list(SEEDS))
