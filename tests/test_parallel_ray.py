@@ -1,5 +1,5 @@
-"""`evaluate --ray` on a local Ray cluster of 2 CPUs: the multiprocessing run's results, also when a worker
-is killed mid-unit (Ray reruns its task)."""
+"""`evaluate --ray` and `collect --ray` on a local Ray cluster of 2 CPUs: the multiprocessing run's results
+(the same episodes, array for array), also when a worker is killed mid-unit (Ray reruns its task)."""
 
 import functools
 import os
@@ -71,3 +71,21 @@ def test_a_killed_workers_unit_is_rerun(local_ray, multiprocessing_run, tmp_path
     list(results)
     assert marker.exists()  # a worker did die
     assert outcomes(tmp_path / "eval") == outcomes(multiprocessing_run)
+
+
+def test_ray_collection_equals_the_multiprocessing_one(local_ray, tmp_path):
+    import numpy as np
+
+    from clap_core.data.collect import CollectConfig, collect
+    from clap_core.data.dataset import Dataset
+
+    config = dict(tasks=("push_button+0",), episodes_per_variation=2, image_size=32, followup_observations=1)
+    for name, extra in (("ray", dict(ray="local")), ("multiprocessing", dict(workers=2))):
+        total, outcomes = collect(tmp_path / name, CollectConfig(**config, **extra))
+        assert total == 2 and all(o.success for o in outcomes)
+    rows = {name: sorted(({k: v for k, v in r.items() if k != "bytes"} for r in Dataset(tmp_path / name).index("episodes")),
+                         key=lambda r: r["seed"]) for name in ("ray", "multiprocessing")}
+    assert rows["ray"] == rows["multiprocessing"] and len(rows["ray"]) == 2
+    for row in rows["ray"]:
+        with np.load(tmp_path / "ray" / row["file"]) as a, np.load(tmp_path / "multiprocessing" / row["file"]) as b:
+            assert sorted(a.files) == sorted(b.files) and all(np.array_equal(a[k], b[k]) for k in a.files)
