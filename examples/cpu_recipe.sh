@@ -22,7 +22,7 @@ WORKERS=${WORKERS:-2}
 PLANNER_STEPS=${PLANNER_STEPS:-3000}
 ACTOR_STEPS=${ACTOR_STEPS:-1800}
 RVT2_STEPS=${RVT2_STEPS:-1300}
-EVAL_SEEDS=${EVAL_SEEDS:-200}
+EVAL_SEEDS=${EVAL_SEEDS:-200,300}  # two of GemBench's five test seeds (its protocol: 200-600, 20 episodes each)
 EVAL_EPISODES=${EVAL_EPISODES:-5}
 
 L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
