@@ -12,6 +12,8 @@ from clap_core.data.object_positions import ObjectPositionDataset
 from clap_core.data.trajectories import TrajectoryDataset
 from clap_core.errors import ClapError, CorruptDataError, UsageError
 
+pytestmark = pytest.mark.xdist_group("test_dataset")  # one xdist worker builds the dataset once
+
 CONFIG = CollectConfig(tasks=("push_button+0", "pick_and_lift+2"), episodes_per_variation=2, image_size=32,
                        followup_observations=2)
 

@@ -9,8 +9,9 @@ from clap_core.tasks.levels import L2, L3, L4, TRAIN
 from clap_core.tasks.registry import make_task
 
 MAX_KEYFRAMES = 25  # GemBench's step limit
-# Test seeds, apart from the protocol's evaluation seeds; training variations get more of them.
-SEEDS = {**{v: range(1000, 1006) for v in TRAIN}, **{v: range(1000, 1003) for v in L2 + L3 + L4}}
+# Test seeds, apart from the protocol's evaluation seeds; training variations get more of them. The full sweep
+# (10 scenes of every variation) is bench/expert_benchmark.sh's: here an expert episode is most of the suite's time.
+SEEDS = {**{v: range(1000, 1003) for v in TRAIN}, **{v: range(1000, 1002) for v in L2 + L3 + L4}}
 
 
 def run_expert(env) -> list:
