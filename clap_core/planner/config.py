@@ -73,8 +73,7 @@ class PlannerConfig:
         if self.image_size < 28 or self.image_size % 28:
             problems.append(f"image_size must be a positive multiple of 28, got {self.image_size}")
         for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "object_library_weight",
-                     "temperature",
-                     "pointer_weight"):
+                     "temperature", "pointer_weight"):
             if getattr(self, name) < 0:
                 problems.append(f"{name} must not be negative, got {getattr(self, name)}")
         for name in ("lora_rank", "lora_alpha", "max_new_tokens", "view_draws", "trajectory_draws"):
