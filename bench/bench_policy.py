@@ -31,12 +31,13 @@ def main():
     from rich.table import Table
 
     from clap_core.geometry import render_views
-    from clap_core.policy.clap import ClapPolicy, gripper_pose, observation_cloud
+    from clap_core.policy.clap import gripper_pose, observation_cloud
+    from clap_core.policy.registry import make_policy
     from clap_core.sim.cameras import CameraConfig
     from clap_core.tasks.env import EnvConfig, TaskEnv
 
     torch.set_num_threads(args.threads)
-    policy = ClapPolicy(args.planner, args.actor)
+    policy = make_policy("clap", planner=args.planner, actor=args.actor)
     env = TaskEnv(args.task, EnvConfig(cameras=CameraConfig(args.image_size)))
     parts = {k: [] for k in ("render observation", "fuse cloud", "planner views", "planner (rounds 1 + 2)",
                              "actor (zoom + forward + lift)")}

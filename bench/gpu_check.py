@@ -48,7 +48,7 @@ from clap_core.data.collect import CollectConfig, collect  # noqa: E402
 from clap_core.planner import PlannerConfig, build_job as planner_job  # noqa: E402
 from clap_core.planner.model import add_lora, qwen25_vl_3b_config, tiny_model_config  # noqa: E402
 from clap_core.policy.base import History  # noqa: E402
-from clap_core.policy.clap import ClapPolicy  # noqa: E402
+from clap_core.policy.registry import make_policy  # noqa: E402
 from clap_core.sim.cameras import CameraConfig  # noqa: E402
 from clap_core.tasks.env import EnvConfig, TaskEnv  # noqa: E402
 from clap_core.training import OptimConfig, train  # noqa: E402
@@ -175,7 +175,7 @@ def policy_check(data: Path, root: Path, image_size: int) -> tuple[str, dict]:
     actor_config = dataclasses.replace(resolve_actor_config("cpu"), view_size=64, patch_size=16, channels=16, width=32,
                                        heads=2, within_layers=1, joint_layers=1, text_length=48, val_fraction=0.0)
     train(actor_job(data, actor_config), root / "actor", optim)
-    policy = ClapPolicy(root / "planner", root / "actor", device=DEVICE)
+    policy = make_policy("clap", device=DEVICE, planner=root / "planner", actor=root / "actor")
     env = TaskEnv(TASK, EnvConfig(cameras=CameraConfig(image_size)))
     env.reset(0)
     policy.reset(env)

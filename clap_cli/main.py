@@ -297,6 +297,9 @@ def evaluate(
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
     ray: Optional[str] = typer.Option(None, help=RAY_HELP + "; one task per (seed, variation)"),
+    model_servers: Optional[int] = typer.Option(None, help="with --ray and a learned policy: Ray actors holding its "
+                                                "models for every task, batching their forwards (default: one per GPU "
+                                                "with --device cuda, one on cpu; 0: each task loads its own)"),
     videos: Optional[int] = typer.Option(None, help="keep mp4s of the first K episodes per variation"),
     image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default: its training "
                                                          "data's, 256 for the expert; another size is refused)"),
@@ -311,7 +314,7 @@ def evaluate(
     cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
                          seeds=parse_seed_list(seeds), episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
                          image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device,
-                         decoding=decoding, ray=ray)
+                         decoding=decoding, ray=ray, model_servers=model_servers)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
     def report(message: str) -> None:
         console.print(Text.assemble(("repaired ", "yellow"), message), soft_wrap=True)

@@ -136,3 +136,16 @@ def check_ray(address: str | None, workers: int) -> None:
         raise UsageError("--ray takes a Ray address: local, auto, ray://HEAD:10001 or HEAD:6379")
     if workers != 1:
         raise UsageError("--ray and --workers are exclusive: Ray runs a task on every CPU of the cluster")
+
+
+def check_model_servers(count: int | None, address: str | None, served: list[str]) -> None:
+    """--model-servers: a whole number >= 0, under --ray only, for a policy with learned models (`served`, the
+    options naming them)."""
+    if count is None:
+        return
+    if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+        raise UsageError(f"model_servers must be a whole number >= 0 (0: every Ray task loads its own models), got {count!r}")
+    if address is None:
+        raise UsageError("--model-servers applies to --ray (without it the workers load the models themselves)")
+    if count and not served:
+        raise UsageError("--model-servers: this policy has no learned model to serve (the expert and oracles need none)")

@@ -1,7 +1,9 @@
 """`evaluate --ray` on a local Ray cluster of 2 CPUs: the multiprocessing run's results, also when a worker
-is killed mid-unit (Ray reruns its task)."""
+is killed mid-unit (Ray reruns its task); a learned policy's models on a model server give the results the
+models loaded in the evaluating process give."""
 
 import functools
+import json
 import os
 import signal
 import sys
@@ -10,8 +12,11 @@ from pathlib import Path
 import pytest
 import ray
 from ray import cloudpickle
+from typer.testing import CliRunner
 
-from clap_core.evaluation.protocol import EvalConfig, evaluate, read_results
+from clap_cli.main import app
+from clap_core.evaluation.protocol import SERVED, EvalConfig, evaluate, read_results
+from clap_core.files import read_jsonl
 from clap_core.evaluation.summary import write_summary
 from clap_core.policy.expert import ExpertPolicy
 
@@ -71,3 +76,34 @@ def test_a_killed_workers_unit_is_rerun(local_ray, multiprocessing_run, tmp_path
     list(results)
     assert marker.exists()  # a worker did die
     assert outcomes(tmp_path / "eval") == outcomes(multiprocessing_run)
+
+
+# a learned policy of untrained tiny models (tests/conftest.py): one episode of at most two actions per unit
+LEARNED = dict(tasks=("push_button+0",), seeds=(200, 300), episodes=1, max_steps=2, image_size=32)
+
+
+@pytest.mark.parametrize("policy", ["rvt2", "clap"])
+def test_a_model_server_gives_the_results_of_the_models_loaded_here(local_ray, untrained_runs, tmp_path, policy):
+    runs = {"checkpoint": str(untrained_runs / "rvt2")} if policy == "rvt2" else \
+        {"planner": str(untrained_runs / "planner"), "actor": str(untrained_runs / "actor")}
+    list(evaluate(tmp_path / "here", EvalConfig(**LEARNED, policy=policy, **runs))[1])
+    list(evaluate(tmp_path / "served", EvalConfig(**LEARNED, policy=policy, ray="local", **runs))[1])
+    assert outcomes(tmp_path / "served") == outcomes(tmp_path / "here")
+    assert json.loads((tmp_path / "served" / "config.json").read_text())["model_servers"] == 1  # the default on CPU
+    # every forward went to the server: RVT-2's two stages, CLAP's actor once and its planner at least once an action
+    actions = sum(e["steps"] for row in read_results(tmp_path / "served") for e in row["episode_records"])
+    [served] = read_jsonl(tmp_path / "served" / SERVED)
+    assert actions > 0 and served["servers"] == 1
+    assert served["stage_requests"] == (2 if policy == "rvt2" else 1) * actions
+    assert served["answers"] == 0 if policy == "rvt2" else served["answers"] >= actions
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--ray", "local", "--model-servers", "-1"], "whole number >= 0"),
+    (["--model-servers", "1"], "applies to --ray"),
+    (["--ray", "local", "--model-servers", "1", "--policy", "expert"], "no learned model"),
+])
+def test_a_bad_model_servers_value_is_a_usage_error(tmp_path, args, message):
+    result = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--out", str(tmp_path / "eval"), *args])
+    assert result.exit_code == 2 and message in result.output
+    assert not (tmp_path / "eval").exists()

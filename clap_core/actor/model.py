@@ -176,16 +176,24 @@ class _Checkpointed(nn.Module):
     def device(self) -> torch.device:
         return next(self.parameters()).device
 
-    def _finish(self, output: HeadOutput, views: Views, crop: CropZoom, **coarse) -> ActorPrediction:
-        """The fine stage's output on one zoomed rendering -> the world-frame action."""
-        geometry = self.config.geometry
-        point, _ = lift_heatmaps(output.heatmaps.float(), geometry)
-        position = crop.invert(point[0].double().cpu().numpy())
-        quaternion = bins_to_quaternion(output.rotation.argmax(dim=-1))[0].cpu().numpy()
-        action = Action(tuple(position), tuple(quaternion), bool(output.gripper.argmax(-1)[0]),
-                        bool(output.collision.argmax(-1)[0]))
-        probs = torch.softmax(output.heatmaps[0].float().flatten(-2), dim=-1).view_as(output.heatmaps[0]).cpu()
-        return ActorPrediction(action, probs, views, crop, **coarse)
+    @torch.no_grad()
+    def forward_stage(self, stage: str, views: dict[str, torch.Tensor], texts: list[str],
+                      proprio: torch.Tensor) -> HeadOutput:
+        """Stage `stage` ("fine", RVT-2's "coarse") in eval mode on a batch: views (B, V, C, R, R) by input, one
+        text and one proprioception row (B, 8) per rendering; what a model server runs on stacked requests."""
+        return getattr(self, stage)(views, self.text(texts), proprio)
+
+
+def finish(config: ActorConfig, output: HeadOutput, views: Views, crop: CropZoom, **coarse) -> ActorPrediction:
+    """The fine stage's output on one zoomed rendering -> the world-frame action."""
+    geometry = config.geometry
+    point, _ = lift_heatmaps(output.heatmaps.float(), geometry)
+    position = crop.invert(point[0].double().cpu().numpy())
+    quaternion = bins_to_quaternion(output.rotation.argmax(dim=-1))[0].cpu().numpy()
+    action = Action(tuple(position), tuple(quaternion), bool(output.gripper.argmax(-1)[0]),
+                    bool(output.collision.argmax(-1)[0]))
+    probs = torch.softmax(output.heatmaps[0].float().flatten(-2), dim=-1).view_as(output.heatmaps[0]).cpu()
+    return ActorPrediction(action, probs, views, crop, **coarse)
 
 
 class Actor(_Checkpointed):
@@ -236,14 +244,21 @@ class Actor(_Checkpointed):
         """points, colors: a fused world-frame cloud (N, 3) (`geometry.fuse_observation`); centre: the
         planner's 3D keypoint; gripper_pose (7,) position + quaternion xyzw."""
         self.eval()
-        geometry, device = self.config.geometry, self.device
-        crop = CropZoom.around(np.asarray(centre, dtype=np.float64), geometry, self.config.zoom)
+        return self.predict_with(self.config, self.device, self.forward_stage, points, colors, centre, instruction,
+                                 gripper_pose, gripper_open)
+
+    @staticmethod
+    def predict_with(config: ActorConfig, device, forward_stage, points, colors, centre, instruction: str,
+                     gripper_pose, gripper_open: bool) -> ActorPrediction:
+        """`predict` with the fine stage's forward from `forward_stage` (the model's own, or a model server's)."""
+        geometry = config.geometry
+        crop = CropZoom.around(np.asarray(centre, dtype=np.float64), geometry, config.zoom)
         views = crop.render(torch.as_tensor(points, dtype=torch.float32, device=device),
                             torch.as_tensor(colors, device=device), geometry)
         pose = torch.as_tensor(np.asarray(gripper_pose, dtype=np.float32), device=device)[None]
         proprio = proprioception(pose, torch.tensor([bool(gripper_open)], device=device), geometry, crop)
-        output = self.fine(view_inputs(views, device), self.text([instruction]), proprio)
-        return self._finish(output, views, crop)
+        output = forward_stage("fine", view_inputs(views, device), [instruction], proprio)
+        return finish(config, output, views, crop)
 
 
 class RVT2(_Checkpointed):
@@ -278,18 +293,23 @@ class RVT2(_Checkpointed):
                 gripper_open: bool) -> ActorPrediction:
         """The coarse keypoint from the whole scene, then the fine action around it (world frame)."""
         self.eval()
-        geometry, device = self.config.geometry, self.device
+        return self.predict_with(self.config, self.device, self.forward_stage, points, colors, instruction,
+                                 gripper_pose, gripper_open)
+
+    @staticmethod
+    def predict_with(config: ActorConfig, device, forward_stage, points, colors, instruction: str, gripper_pose,
+                     gripper_open: bool) -> ActorPrediction:
+        """`predict` with the stages' forwards from `forward_stage` (the model's own, or a model server's)."""
+        geometry = config.geometry
         points = torch.as_tensor(points, dtype=torch.float32, device=device)
         colors = torch.as_tensor(colors, device=device)
         pose = torch.as_tensor(np.asarray(gripper_pose, dtype=np.float32), device=device)[None]
         is_open = torch.tensor([bool(gripper_open)], device=device)
-        text = self.text([instruction])
         scene = render_views(points, colors, geometry)
-        coarse = self.coarse(view_inputs(scene, device), text, proprioception(pose, is_open, geometry))
+        coarse = forward_stage("coarse", view_inputs(scene, device), [instruction], proprioception(pose, is_open, geometry))
         keypoint, _ = lift_heatmaps(coarse.heatmaps.float(), geometry)
-        crop = CropZoom.around(keypoint[0].double().cpu().numpy(), geometry, self.config.zoom)
+        crop = CropZoom.around(keypoint[0].double().cpu().numpy(), geometry, config.zoom)
         views = crop.render(points, colors, geometry)
-        fine = self.fine(view_inputs(views, device), text, proprioception(pose, is_open, geometry, crop))
+        fine = forward_stage("fine", view_inputs(views, device), [instruction], proprioception(pose, is_open, geometry, crop))
         coarse_probs = torch.softmax(coarse.heatmaps[0].float().flatten(-2), -1).view_as(coarse.heatmaps[0]).cpu()
-        return self._finish(fine, views, crop, coarse_heatmaps=coarse_probs, coarse_views=scene)
-
+        return finish(config, fine, views, crop, coarse_heatmaps=coarse_probs, coarse_views=scene)

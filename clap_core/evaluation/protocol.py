@@ -22,20 +22,23 @@ from ..provenance import provenance, recorded_path
 from ..errors import CorruptDataError, UsageError
 from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic
 from ..folder_lock import FolderLock
-from ..validation import check_at_least, check_ray, check_seeds, check_selection, parse_level, prepare_output_dir
+from ..validation import check_at_least, check_model_servers, check_ray, check_seeds, check_selection, parse_level, prepare_output_dir
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
-from ..policy.registry import ORACLE, POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size
+from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size,
+                               served_options)
 from ..sim.cameras import CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import level_of, select_variations
 from ..parallel import run_jobs
+from ..parallel_ray import import_ray
 from .episode import EpisodeResult, run_episode
 from .video import VideoRecorder
 
 RESULTS, CONFIG = "results.jsonl", "config.json"
-# Ray tasks of a policy on CUDA share a GPU four ways, each with its own copy of the models (as `--workers 4
-# --device cuda` does on one machine)
+SERVED = "model_servers.jsonl"  # a line per session run with model servers: what they answered (requests, batches)
+# Ray tasks of a policy on CUDA without model servers share a GPU four ways, each with its own copy of the models
+# (as `--workers 4 --device cuda` does on one machine)
 RAY_GPU_SHARE = 0.25
 # settings that must match for a results folder to be resumed: the same policy, checkpoints and protocol
 SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "episodes", "max_steps", "image_size")
@@ -59,6 +62,9 @@ class EvalConfig:
     device: str = "cpu"  # where the policy's models run: cpu | cuda
     decoding: str = "grammar"  # the planner's: grammar (every answer parses) | free (strict parsing)
     ray: str | None = None  # a Ray address (parallel_ray): one task per (seed, variation) there instead of `workers`
+    # under `ray`, model servers (clap_core.policy.model_server) holding a learned policy's models for every task;
+    # None: one per GPU of the cluster with device cuda, one on cpu; 0: every task loads its own
+    model_servers: int | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "tasks", tuple(self.tasks))
@@ -82,6 +88,7 @@ class EvalConfig:
             raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
         check_decoding(self.decoding)
         check_ray(self.ray, self.workers)
+        check_model_servers(self.model_servers, self.ray, served_options(self.policy, self.policy_options()))
 
     def policy_options(self) -> dict:
         return {"planner": self.planner, "actor": self.actor, "checkpoint": self.checkpoint}
@@ -126,20 +133,28 @@ class EpisodeJob:
 _worker_policy: tuple[tuple, Policy] | None = None  # (what it was built from, the policy): one per worker
 
 
-def _policy(config: EvalConfig, policy_factory) -> Policy:
-    """The worker's policy, built on its first job; a worker that serves another evaluation (a Ray worker
-    is reused across tasks) builds that one's."""
+def _policy(config: EvalConfig, policy_factory, server=None) -> Policy:
+    """The worker's policy, built on its first job (its models from `server`, a model server, if one is given); a
+    worker that serves another evaluation (a Ray worker is reused across tasks) builds that one's."""
     global _worker_policy
-    key = (policy_factory, config.policy, config.device, config.decoding, tuple(config.policy_options().items()))
+    key = (policy_factory, server, config.policy, config.device, config.decoding, tuple(config.policy_options().items()))
     if _worker_policy is None or _worker_policy[0] != key:
-        _worker_policy = key, policy_factory() if policy_factory else make_policy(
-            config.policy, device=config.device, decoding=config.decoding, **config.policy_options())
+        if policy_factory:
+            policy = policy_factory()
+        else:
+            models = None
+            if server is not None:
+                from ..policy.model_server import served_models
+                models = served_models(server)
+            policy = make_policy(config.policy, device=config.device, decoding=config.decoding, models=models,
+                                 **config.policy_options())
+        _worker_policy = key, policy
     return _worker_policy[1]
 
 
-def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
+def _run_job(args, server=None) -> tuple[EpisodeJob, EpisodeResult]:
     job, config, policy_factory = args
-    policy = _policy(config, policy_factory)
+    policy = _policy(config, policy_factory, server)
     env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
     video = VideoRecorder(env, size=min(config.image_size, 256), panel=policy.video_panel) if job.video else None
     result = run_episode(env, policy, scene_seed(job.seed, job.episode), config.max_steps,
@@ -150,13 +165,15 @@ def _run_job(args) -> tuple[EpisodeJob, EpisodeResult]:
 
 
 def _run_unit(args) -> list[tuple[EpisodeJob, EpisodeResult]]:
-    """The episodes of one (seed, variation): a Ray task."""
-    jobs, config, policy_factory = args
-    return [_run_job((job, config, policy_factory)) for job in jobs]
+    """The episodes of one (seed, variation): a Ray task, its policy's models on `server` if one is given."""
+    jobs, config, policy_factory, server = args
+    return [_run_job((job, config, policy_factory), server) for job in jobs]
 
 
-def _episode_results(jobs: list[EpisodeJob], config: EvalConfig, policy_factory) -> Iterator[tuple[EpisodeJob, EpisodeResult]]:
-    """(job, result) as episodes finish: in worker processes, or by (seed, variation) on Ray."""
+def _episode_results(jobs: list[EpisodeJob], config: EvalConfig, policy_factory, servers: list
+                     ) -> Iterator[tuple[EpisodeJob, EpisodeResult]]:
+    """(job, result) as episodes finish: in worker processes, or by (seed, variation) on Ray, the units dealt
+    round the model servers."""
     if config.ray is None:
         yield from run_jobs(_run_job, [(job, config, policy_factory) for job in jobs], config.workers,
                             describe=lambda args: f"{args[0].variation} seed {args[0].seed} episode {args[0].episode}")
@@ -165,9 +182,24 @@ def _episode_results(jobs: list[EpisodeJob], config: EvalConfig, policy_factory)
     units: dict[tuple[str, int], list[EpisodeJob]] = {}
     for job in jobs:
         units.setdefault((job.variation, job.seed), []).append(job)
-    gpus = RAY_GPU_SHARE if config.device == "cuda" else 0
-    for results in run_tasks(_run_unit, [(unit, config, policy_factory) for unit in units.values()], config.ray, gpus):
+    gpus = RAY_GPU_SHARE if config.device == "cuda" and not servers else 0  # served tasks run no model
+    tasks = [(unit, config, policy_factory, servers[i % len(servers)] if servers else None)
+             for i, unit in enumerate(units.values())]
+    for results in run_tasks(_run_unit, tasks, config.ray, gpus):
         yield from results
+
+
+def _model_servers(config: EvalConfig, policy_factory) -> list:
+    """The model servers the Ray tasks use, started (none without Ray, for the expert, with a policy_factory or
+    with model_servers 0)."""
+    if config.ray is None or policy_factory is not None or config.model_servers == 0 \
+            or not served_options(config.policy, config.policy_options()):
+        return []
+    from ..parallel_ray import connect
+    from ..policy.model_server import server_count, start_servers
+    ray = connect(config.ray)
+    return start_servers(ray, server_count(ray, config.model_servers, config.device), config.policy,
+                         config.policy_options(), config.device, config.decoding)
 
 
 def _reset_worker_policy():
@@ -209,11 +241,14 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
         pending: dict[tuple[str, int], list[EpisodeResult]] = {}
         if config.workers == 1:
             _reset_worker_policy()  # this process's cached policy may be another run's
-        configured = False
+        configured, servers = False, []
         try:
             if not jobs:
                 write_json_atomic(out_dir / CONFIG, resolved)
-            for job, result in _episode_results(jobs, config, policy_factory):
+            else:
+                servers = _model_servers(config, policy_factory)
+                resolved["model_servers"] = len(servers)  # the number that ran (the default's: the cluster's)
+            for job, result in _episode_results(jobs, config, policy_factory, servers):
                 if not configured:  # the policy has loaded and run an episode
                     write_json_atomic(out_dir / CONFIG, resolved)
                     configured = True
@@ -225,7 +260,13 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
                     append_jsonl(out_dir / RESULTS, row)
                     del pending[(job.variation, job.seed)]
                 yield result, row
+            if servers:
+                from ..policy.model_server import served_counters
+                append_jsonl(out_dir / SERVED, served_counters(import_ray(), servers))
         finally:
+            if servers:
+                for server in servers:
+                    import_ray().kill(server)
             lock.release()
 
     return len(jobs), run()

@@ -17,14 +17,11 @@ while the other half follows it closely.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from ..geometry import fuse_observation, render_views, stack_frames
 from ..tasks.env import Observation, TaskEnv
 from .base import History, Policy
-from .registry import ORACLE
 
 
 def observation_cloud(observation: Observation):
@@ -37,16 +34,13 @@ def gripper_pose(observation: Observation) -> np.ndarray:
 
 
 class ClapPolicy(Policy):
-    """planner, actor: run folders of `clap finetune-planner` / `clap train-actor`, or "oracle"."""
+    """planner: a Planner (`Planner.from_pretrained`), actor: an Actor, or None for an oracle half; either may be
+    a model server's client (clap_core.policy.model_server). `registry.make_policy` builds one from run folders."""
 
-    def __init__(self, planner: str | Path, actor: str | Path, device: str = "cpu", decoding: str = "grammar"):
-        from ..actor import Actor
-        from ..planner import Planner
-
-        self.planner = None if planner == ORACLE else Planner.from_pretrained(planner, device=device, decoding=decoding)
-        self.actor = None if actor == ORACLE else Actor.from_pretrained(actor, device=device)
+    def __init__(self, planner, actor):
+        self.planner, self.actor = planner, actor
         # an oracle half reads the true scene state through the env; the other half still needs the cameras
-        self.privileged = ORACLE in (planner, actor)
+        self.privileged = planner is None or actor is None
         self.last_step = None  # the planner's output of the last step and the views it saw (for videos)
         self.last_views = None
 
@@ -114,10 +108,9 @@ class Rvt2Policy(Policy):
     """The RVT-2 baseline: a coarse multi-view transformer finds the keypoint on the whole scene, a fine one
     gives the action on the views zoomed around it; both read the whole task description."""
 
-    def __init__(self, checkpoint: str | Path, device: str = "cpu"):
-        from ..actor import RVT2
-
-        self.model = RVT2.from_pretrained(checkpoint, device=device)
+    def __init__(self, model):
+        """model: an RVT2 (`RVT2.from_pretrained`) or a model server's client for one."""
+        self.model = model
 
     def act(self, observation: Observation, instruction: str, history: History):
         cloud = observation_cloud(observation)

@@ -95,14 +95,37 @@ def policy_image_size(name: str, options: dict, requested: int | None) -> int:
     return size
 
 
-def make_policy(name: str, device: str = "cpu", decoding: str = "grammar", **options) -> Policy:
+def served_options(name: str, options: dict) -> list[str]:
+    """The options of `name` that name a learned model (the run folders, oracle halves not): what a model server
+    holds; empty for the expert."""
+    return [key for key, value in check_policy_options(name, options).items() if value != ORACLE]
+
+
+def load_models(name: str, device: str = "cpu", decoding: str = "grammar", **options) -> dict:
+    """The learned models of policy `name` by option: a Planner ("planner"), an Actor ("actor"), an RVT2
+    ("checkpoint"); oracle halves have none."""
+    from ..actor import RVT2, Actor
+    from ..planner import Planner
+
+    given = check_policy_options(name, options)
+    loaders = {"planner": lambda path: Planner.from_pretrained(path, device=device, decoding=decoding),
+               "actor": lambda path: Actor.from_pretrained(path, device=device),
+               "checkpoint": lambda path: RVT2.from_pretrained(path, device=device)}
+    return {key: loaders[key](given[key]) for key in served_options(name, options)}
+
+
+def make_policy(name: str, device: str = "cpu", decoding: str = "grammar", models: dict | None = None,
+                **options) -> Policy:
     """options: planner, actor (run folders or "oracle") for clap; checkpoint (a run folder) for rvt2.
-    decoding: the clap planner's (grammar | free)."""
+    decoding: the clap planner's (grammar | free). models: the learned models by option, as `load_models`
+    gives them (or a model server's clients, clap_core.policy.model_server); None: loaded here."""
     given = check_policy_options(name, options)
     if name == "expert":
         from .expert import ExpertPolicy
         return ExpertPolicy()
+    if models is None:
+        models = load_models(name, device=device, decoding=decoding, **given)
     from .clap import ClapPolicy, Rvt2Policy
     if name == "clap":
-        return ClapPolicy(given["planner"], given["actor"], device=device, decoding=decoding)
-    return Rvt2Policy(given["checkpoint"], device=device)
+        return ClapPolicy(models.get("planner"), models.get("actor"))
+    return Rvt2Policy(models["checkpoint"])
