@@ -8,6 +8,9 @@ training seeds (0, 1, 2, ... for `clap collect`).
 The evaluation holds its results folder's lock (clap_core.folder_lock) while it writes, cuts a torn last
 line of results.jsonl before appending (the unit runs again) and writes config.json once the policy has
 loaded and run (a command that cannot start leaves nothing that blocks the corrected one).
+
+On Ray a learned policy's models may live on model servers (clap_core.policy.model_server) that the tasks'
+policies call; model_servers.jsonl then gets one line per session with what the servers answered.
 """
 
 from __future__ import annotations
