@@ -144,8 +144,10 @@ def check_model_servers(count: int | None, address: str | None, served: list[str
     if count is None:
         return
     if isinstance(count, bool) or not isinstance(count, int) or count < 0:
-        raise UsageError(f"model_servers must be a whole number >= 0 (0: every Ray task loads its own models), got {count!r}")
+        raise UsageError(f"model_servers must be a whole number >= 0 (0: every Ray task loads its own models), "
+                         f"got {count!r}")
     if address is None:
         raise UsageError("--model-servers applies to --ray (without it the workers load the models themselves)")
     if count and not served:
-        raise UsageError("--model-servers: this policy has no learned model to serve (the expert and oracles need none)")
+        raise UsageError("--model-servers: this policy has no learned model to serve "
+                         "(the expert and oracles need none)")

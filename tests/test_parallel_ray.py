@@ -78,16 +78,17 @@ def test_a_killed_workers_unit_is_rerun(local_ray, multiprocessing_run, tmp_path
     assert outcomes(tmp_path / "eval") == outcomes(multiprocessing_run)
 
 
-# a learned policy of untrained tiny models (tests/conftest.py): one episode of at most two actions per unit
+# a learned policy of untrained tiny models (tests/conftest.py): one episode of at most two actions per unit (one
+# unit for clap: its planner's decoding is the slow part)
 LEARNED = dict(tasks=("push_button+0",), seeds=(200, 300), episodes=1, max_steps=2, image_size=32)
 
 
 @pytest.mark.parametrize("policy", ["rvt2", "clap"])
 def test_a_model_server_gives_the_results_of_the_models_loaded_here(local_ray, untrained_runs, tmp_path, policy):
     runs = {"checkpoint": str(untrained_runs / "rvt2")} if policy == "rvt2" else \
-        {"planner": str(untrained_runs / "planner"), "actor": str(untrained_runs / "actor")}
-    list(evaluate(tmp_path / "here", EvalConfig(**LEARNED, policy=policy, **runs))[1])
-    list(evaluate(tmp_path / "served", EvalConfig(**LEARNED, policy=policy, ray="local", **runs))[1])
+        {"planner": str(untrained_runs / "planner"), "actor": str(untrained_runs / "actor"), "seeds": (200,)}
+    list(evaluate(tmp_path / "here", EvalConfig(**(LEARNED | runs), policy=policy))[1])
+    list(evaluate(tmp_path / "served", EvalConfig(**(LEARNED | runs), policy=policy, ray="local"))[1])
     assert outcomes(tmp_path / "served") == outcomes(tmp_path / "here")
     assert json.loads((tmp_path / "served" / "config.json").read_text())["model_servers"] == 1  # the default on CPU
     # every forward went to the server: RVT-2's two stages, CLAP's actor once and its planner at least once an action

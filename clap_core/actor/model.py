@@ -306,10 +306,12 @@ class RVT2(_Checkpointed):
         pose = torch.as_tensor(np.asarray(gripper_pose, dtype=np.float32), device=device)[None]
         is_open = torch.tensor([bool(gripper_open)], device=device)
         scene = render_views(points, colors, geometry)
-        coarse = forward_stage("coarse", view_inputs(scene, device), [instruction], proprioception(pose, is_open, geometry))
+        coarse = forward_stage("coarse", view_inputs(scene, device), [instruction],
+                               proprioception(pose, is_open, geometry))
         keypoint, _ = lift_heatmaps(coarse.heatmaps.float(), geometry)
         crop = CropZoom.around(keypoint[0].double().cpu().numpy(), geometry, config.zoom)
         views = crop.render(points, colors, geometry)
-        fine = forward_stage("fine", view_inputs(views, device), [instruction], proprioception(pose, is_open, geometry, crop))
+        fine = forward_stage("fine", view_inputs(views, device), [instruction],
+                             proprioception(pose, is_open, geometry, crop))
         coarse_probs = torch.softmax(coarse.heatmaps[0].float().flatten(-2), -1).view_as(coarse.heatmaps[0]).cpu()
         return finish(config, fine, views, crop, coarse_heatmaps=coarse_probs, coarse_views=scene)

@@ -25,7 +25,8 @@ from ..provenance import provenance, recorded_path
 from ..errors import CorruptDataError, UsageError
 from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic
 from ..folder_lock import FolderLock
-from ..validation import check_at_least, check_model_servers, check_ray, check_seeds, check_selection, parse_level, prepare_output_dir
+from ..validation import (check_at_least, check_model_servers, check_ray, check_seeds, check_selection, parse_level,
+                          prepare_output_dir)
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
 from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size,
@@ -140,7 +141,8 @@ def _policy(config: EvalConfig, policy_factory, server=None) -> Policy:
     """The worker's policy, built on its first job (its models from `server`, a model server, if one is given); a
     worker that serves another evaluation (a Ray worker is reused across tasks) builds that one's."""
     global _worker_policy
-    key = (policy_factory, server, config.policy, config.device, config.decoding, tuple(config.policy_options().items()))
+    key = (policy_factory, server, config.policy, config.device, config.decoding,
+           tuple(config.policy_options().items()))
     if _worker_policy is None or _worker_policy[0] != key:
         if policy_factory:
             policy = policy_factory()
