@@ -79,7 +79,7 @@ def main() -> None:
     for name, total, seconds, successes, batches in rows:
         table.add_row(name, str(total), f"{seconds:.1f}", f"{60 * total / seconds:.2f}",
                       f"{1000 / (total / seconds) / 3600:.2f}", str(successes), batches)
-    console = Console()
+    console = Console(width=160)
     console.print(table)
     console.print(f"ray.init (a local Ray of {args.cpus} CPUs) took {started:.1f} s, not counted above")
 
