@@ -5,7 +5,7 @@ optimiser step. Off by default.
     tensorboard   RUN/trackers/clap-<kind>/events.out.tfevents.*  (`tensorboard --logdir runs/`)
     wandb         project clap-<kind>, run named after RUN, its local files under RUN/trackers/
     trackio       project clap-<kind>, run named after RUN
-    mlflow        experiment clap-<kind>, run named after RUN, at MLFLOW_TRACKING_URI (mlflow's default: ./mlruns)
+    mlflow        experiment clap-<kind>, run named after RUN, at MLFLOW_TRACKING_URI (mlflow's own default if unset)
 
 A resumed run starts a new tracker run that continues at the checkpoint's step.
 """

@@ -229,6 +229,38 @@ def test_tensorboard_gets_every_line_of_metrics_jsonl(tmp_path):
         np.testing.assert_allclose([v for _, v in logged], [v for _, v in expected], rtol=1e-6)
 
 
+@pytest.mark.parametrize("name", ["mlflow", "trackio"])
+def test_mlflow_and_trackio_get_every_line_of_metrics_jsonl(tmp_path, monkeypatch, name):
+    """Read back from each tracker's own local store (mlflow's file store, trackio's SQLite)."""
+    pytest.importorskip(name)
+    monkeypatch.setenv("MLFLOW_TRACKING_URI", (tmp_path / "mlruns").as_uri())
+    monkeypatch.setenv("MLFLOW_ALLOW_FILE_STORE", "true")  # mlflow 3 prefers a database; a folder is enough here
+    monkeypatch.setenv("TRACKIO_DIR", str(tmp_path / "trackio"))
+    run = tmp_path / "run"
+    train(LineJob(), run, dataclasses.replace(OPTIM, steps=6, val_every=3, save_every=0), log_with=name)
+    if name == "mlflow":
+        from mlflow.tracking import MlflowClient
+
+        client = MlflowClient((tmp_path / "mlruns").as_uri())
+        [tracked] = client.search_runs([client.get_experiment_by_name("clap-line").experiment_id])
+        assert tracked.info.run_name == "run"
+
+        def logged(tag):
+            return [(m.step, m.value) for m in client.get_metric_history(tracked.info.run_id, tag)]
+    else:
+        from trackio.sqlite_storage import SQLiteStorage
+
+        lines = SQLiteStorage.get_logs("clap-line", run="run")
+
+        def logged(tag):
+            return [(line["step"], line[tag]) for line in lines if tag in line]
+    rows = read_metrics(run)
+    for tag in ("loss", "lr", "val/mae"):
+        expected = [(r["step"], r[tag]) for r in rows if tag in r]
+        assert [s for s, _ in sorted(logged(tag))] == [s for s, _ in expected] and len(expected) >= 2
+        np.testing.assert_allclose([v for _, v in sorted(logged(tag))], [v for _, v in expected], rtol=1e-6)
+
+
 @pytest.mark.parametrize("name", ["nope", *[n for n in ("wandb", "trackio", "mlflow") if importlib.util.find_spec(n) is None]])
 def test_a_tracker_that_cannot_run_is_a_usage_error_before_anything_is_written(tmp_path, name):
     with pytest.raises(UsageError, match="unknown tracker" if name == "nope" else f"pip install {name}"):
