@@ -24,12 +24,7 @@ def test_every_variation_is_registered():
     env.close()
 
 
-@pytest.mark.parametrize("variation", [
-    "push_button+0",  # L1
-    pytest.param("push_button+13", marks=pytest.mark.slow),  # L2
-    pytest.param("close_drawer+0", marks=pytest.mark.slow),  # L3
-    pytest.param("push_buttons4+1", marks=pytest.mark.slow),  # L4
-])
+@pytest.mark.parametrize("variation", ["push_button+0", "push_button+13", "close_drawer+0", "push_buttons4+1"])  # L1-L4
 def test_passes_gymnasiums_env_checker(variation):
     env = gymnasium.make(gym_id(variation), image_size=SIZE, view_size=SIZE if variation == "push_button+0" else None)
     with warnings.catch_warnings(record=True) as caught:
