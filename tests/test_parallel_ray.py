@@ -9,12 +9,15 @@ import signal
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import ray
 from ray import cloudpickle
 from typer.testing import CliRunner
 
 from clap_cli.main import app
+from clap_core.data.collect import CollectConfig, collect
+from clap_core.data.dataset import Dataset
 from clap_core.evaluation.protocol import SERVED, EvalConfig, evaluate, read_results
 from clap_core.files import read_jsonl
 from clap_core.evaluation.summary import write_summary
@@ -79,11 +82,6 @@ def test_a_killed_workers_unit_is_rerun(local_ray, multiprocessing_run, tmp_path
 
 
 def test_ray_collection_equals_the_multiprocessing_one(local_ray, tmp_path):
-    import numpy as np
-
-    from clap_core.data.collect import CollectConfig, collect
-    from clap_core.data.dataset import Dataset
-
     config = dict(tasks=("push_button+0",), episodes_per_variation=2, image_size=32, followup_observations=1)
     for name, extra in (("ray", dict(ray="local")), ("multiprocessing", dict(workers=2))):
         total, outcomes = collect(tmp_path / name, CollectConfig(**config, **extra))

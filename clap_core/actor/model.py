@@ -293,7 +293,12 @@ class RVT2(_Checkpointed):
                 gripper_open: bool) -> ActorPrediction:
         """The coarse keypoint from the whole scene, then the fine action around it (world frame)."""
         self.eval()
-        return self.predict_with(self.config, self.device, self.forward_stage, points, colors, instruction,
+        text = self.text([instruction])  # once for both stages
+
+        def forward_stage(stage, views, _texts, proprio):
+            return getattr(self, stage)(views, text, proprio)
+
+        return self.predict_with(self.config, self.device, forward_stage, points, colors, instruction,
                                  gripper_pose, gripper_open)
 
     @staticmethod

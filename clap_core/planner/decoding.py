@@ -263,8 +263,7 @@ class Decoder:
             forced = self._jump_forward(matcher, bitmask, text)
             text += forced
             if not forced and not (points and text.endswith(POINT_START)):
-                draft = [] if sample else self._draft(prompt_ids + state["fed"] + [token], state["fed"] + [token],
-                                                      text, conversation.prompt)
+                draft = [] if sample else self._draft(prompt_ids, state["fed"] + [token], text, conversation.prompt)
                 feed(state["fed"] + [token] + draft)
                 if not draft:
                     continue
@@ -330,24 +329,25 @@ class Decoder:
         """After a point value's digits: the text that must close the answer (accepted), where the grammar
         allows nothing else up to the end of text; None where the model still has a choice."""
         probe = matcher.fork()
-        ending = "]]"
-        if not probe.accept_string(ending):
+        if not probe.accept_string("]]"):
             return None
-        ending += probe.find_jump_forward_string()
-        probe.accept_string(ending[2:])
+        rest = probe.find_jump_forward_string()
+        probe.accept_string(rest)
+        ending = "]]" + rest
         allowed = self._allowed(probe, bitmask)
         if not (allowed[self.encoder.eos_id] and int(allowed.sum()) == 1):
             return None
         matcher.accept_string(ending)
         return ending
 
-    def _draft(self, context: list[int], answer: list[int], text: str, prompt_text: str) -> list[int]:
-        """Prompt lookup: the tokens that followed the latest earlier occurrence of the context's last
-        DRAFT_MATCH (down to one) tokens - a step instruction or an object name copied from the prompt's task
+    def _draft(self, prompt: list[int], answer: list[int], text: str, prompt_text: str) -> list[int]:
+        """Prompt lookup: the tokens that followed the latest earlier occurrence of the last DRAFT_MATCH (down
+        to one) tokens of prompt + answer - a step instruction or an object name copied from the prompt's task
         and plan - up to DRAFT_TOKENS of them, stopping before any token that is not free text. Where no
         tokens match, the word the answer is in the middle of, looked up in the prompt's text (`_word_draft`)."""
         if self.draft_tokens == 0:
             return []
+        context = prompt + answer
         ids = torch.tensor(context)
         for n in range(min(DRAFT_MATCH, len(context) - 1), 0, -1):
             windows = ids.unfold(0, n, 1)[:-1]  # every earlier n-gram (the last one is the context's own end)
