@@ -32,6 +32,9 @@ class PlannerConfig:
     pointer_offsets: bool = False  # the pointer also regresses each point's offset from its patch centre
     decoding: str = "grammar"  # validation's decoding (clap_core.planner.decoding): grammar | free
     image_size: int = 224  # px per canonical view (a multiple of 28: 14 px patches merged 2 x 2)
+    # the tiny model only: its vision tower's patch side, 14 (Qwen's) or 7 (merged 4 x 4, so the language model
+    # reads as many tokens a view while the pointer reads a patch grid twice as fine)
+    patch_size: int = 14
     # the data mixture: how many passes over each dataset one epoch makes (1: each sample once)
     trajectory_weight: float = 1.0
     language_plan_weight: float = 1.0
@@ -92,6 +95,11 @@ class PlannerConfig:
                             "it needs pointer_head")
         if self.pointer_offsets and not self.pointer_head:
             problems.append("pointer_offsets refines the pointer head's readout: it needs pointer_head")
+        if self.patch_size not in (7, 14):
+            problems.append(f"patch_size is 14 or 7, got {self.patch_size}")
+        elif self.patch_size != 14 and self.model != "tiny":
+            problems.append("patch_size 7 is for the tiny model only: a pretrained Qwen keeps its own 14 px patches "
+                            f"(model {self.model!r})")
         if self.pointer_head and self.model != "tiny":
             problems.append("pointer_head is for the tiny model only: a pretrained Qwen keeps its own architecture "
                             f"and writes its coordinates itself (model {self.model!r})")

@@ -44,6 +44,7 @@ QWEN_CHAT_TEMPLATE = (
     "{% elif 'text' in content %}{{ content['text'] }}{% endif %}{% endfor %}<|im_end|>\n{% endif %}{% endfor %}"
     "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}")
 TINY_VOCAB = 2048
+MERGED_PX = 28  # the side of the image an LM token covers in Qwen2.5-VL: 14 px patches merged 2 x 2
 IGNORE = -100  # a label the loss skips (the prompt's and the padding's)
 VISION_TOWER_FILE = "vision_tower.safetensors"
 # The language model's projections (not the vision blocks', which reuse the MLP names)
@@ -89,19 +90,24 @@ def train_tiny_tokenizer(vocab_size: int = TINY_VOCAB):
                                    model_max_length=4096, padding_side="right")
 
 
-def make_processor(tokenizer, image_size: int):
-    """Qwen2.5-VL's processor; images of image_size x image_size pass unresized (a multiple of 28)."""
+def make_processor(tokenizer, image_size: int, patch_size: int = 14):
+    """Qwen2.5-VL's processor; images of image_size x image_size pass unresized (a multiple of 28), cut into
+    patch_size px patches merged MERGED_PX / patch_size to a side (Qwen's: 14 px, 2 x 2)."""
     from transformers import Qwen2_5_VLProcessor, Qwen2VLImageProcessor, Qwen2VLVideoProcessor
 
     pixels = image_size * image_size
-    return Qwen2_5_VLProcessor(image_processor=Qwen2VLImageProcessor(min_pixels=pixels, max_pixels=pixels),
+    image_processor = Qwen2VLImageProcessor(min_pixels=pixels, max_pixels=pixels, patch_size=patch_size,
+                                            merge_size=MERGED_PX // patch_size)
+    return Qwen2_5_VLProcessor(image_processor=image_processor,
                                tokenizer=tokenizer, video_processor=Qwen2VLVideoProcessor(),
                                chat_template=QWEN_CHAT_TEMPLATE)
 
 
-def tiny_model_config(tokenizer, image_size: int = 224):
+def tiny_model_config(tokenizer, image_size: int = 224, patch_size: int = 14):
     """Qwen2.5-VL's architecture at toy size: a 2-layer, 128-wide language model over a 2-block vision tower
-    whose attention window is the whole view (what the pointer head's patch order needs)."""
+    whose attention window is the whole view (what the pointer head's patch order needs). patch_size 7 merges
+    4 x 4 patches into a token: the language model reads as many tokens a view as with Qwen's 14 px patches,
+    while the pointer reads a grid twice as fine."""
     from transformers import Qwen2_5_VLConfig
 
     ids = {t: tokenizer.convert_tokens_to_ids(t) for t in SPECIAL_TOKENS}
@@ -110,7 +116,8 @@ def tiny_model_config(tokenizer, image_size: int = 224):
                 rope_parameters={"rope_type": "default", "rope_theta": 10000.0, "mrope_section": [4, 6, 6]},
                 bos_token_id=ids[PAD], eos_token_id=ids[EOS], pad_token_id=ids[PAD], tie_word_embeddings=False)
     vision = dict(depth=2, hidden_size=64, intermediate_size=128, num_heads=2, out_hidden_size=128,
-                  fullatt_block_indexes=[1], window_size=image_size, patch_size=14, spatial_merge_size=2,
+                  fullatt_block_indexes=[1], window_size=image_size, patch_size=patch_size,
+                  spatial_merge_size=MERGED_PX // patch_size,
                   temporal_patch_size=2)
     return Qwen2_5_VLConfig(text_config=text, vision_config=vision, image_token_id=ids["<|image_pad|>"],
                             video_token_id=ids["<|video_pad|>"], vision_start_token_id=ids["<|vision_start|>"],
@@ -140,20 +147,20 @@ def qwen25_vl_3b_config(tokenizer=None):
     return Qwen2_5_VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=True, **ids)
 
 
-def tiny_processor(image_size: int):
-    return make_processor(train_tiny_tokenizer(), image_size)
+def tiny_processor(image_size: int, patch_size: int = 14):
+    return make_processor(train_tiny_tokenizer(), image_size, patch_size)
 
 
 def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = False, pointer_weight: float = 1.0,
                pointer_offsets: bool = False):
-    """The tiny model for `processor`'s vocabulary and view size, randomly initialised from `seed`; with
+    """The tiny model for `processor`'s vocabulary, view size and patch size, randomly initialised from `seed`; with
     `pointer`, wrapped with the pointer head (clap_core.planner.pointer), with its offset refinement if
     `pointer_offsets`."""
     from transformers import Qwen2_5_VLForConditionalGeneration
 
     from .pointer import GroundedPlanner
 
-    config = tiny_model_config(processor.tokenizer, image_size)
+    config = tiny_model_config(processor.tokenizer, image_size, processor.image_processor.patch_size)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         model = Qwen2_5_VLForConditionalGeneration(config)
