@@ -1,10 +1,11 @@
 """The pointer head: which patch is where, what it reads out, what it learns from, and that it saves and
 loads with the planner."""
 
+import pytest
 import torch
 
 from clap_core.planner.encoding import Encoder, view_images
-from clap_core.planner.model import build_tiny, load_planner, save_planner
+from clap_core.planner.model import build_tiny, load_planner, save_planner, tiny_processor
 from clap_core.planner.pointer import (GroundedPlanner, PointerHead, PointScores, patch_grids, point_values,
                                        query_token_indices, rewrite_points)
 
@@ -13,16 +14,23 @@ from .conftest import IMAGE_SIZE
 PATCH = 14
 
 
-def test_patch_grids_put_every_processor_patch_where_it_is_in_the_view(processor):
+@pytest.fixture(scope="module")
+def processor_7px():
+    return tiny_processor(IMAGE_SIZE, patch_size=7)
+
+
+@pytest.mark.parametrize("patch", [14, 7])
+def test_patch_grids_put_every_processor_patch_where_it_is_in_the_view(patch, processor, processor_7px):
+    processor = processor if patch == 14 else processor_7px
     # channel 0 encodes the pixel's row, channel 1 its column: each patch's mean says where the patch is
     side = torch.arange(IMAGE_SIZE, dtype=torch.float32) / (IMAGE_SIZE - 1)
     rgb = torch.stack([side[:, None].expand(IMAGE_SIZE, IMAGE_SIZE), side[None].expand(IMAGE_SIZE, IMAGE_SIZE),
                        torch.zeros(IMAGE_SIZE, IMAGE_SIZE)])
     out = processor.image_processor(images=view_images(rgb[None]), return_tensors="pt")
     patches = out["pixel_values"].reshape(len(out["pixel_values"]), 3, -1).mean(-1)  # (patches, channel)
-    grid = patch_grids(patches, out["image_grid_thw"], merge=2)[0]
+    grid = patch_grids(patches, out["image_grid_thw"], merge=28 // patch)[0]
     rows, cols = grid[0], grid[1]
-    assert grid.shape[-2:] == (IMAGE_SIZE // PATCH,) * 2
+    assert grid.shape[-2:] == (IMAGE_SIZE // patch,) * 2
     assert torch.all(rows[1:] > rows[:-1]) and torch.allclose(rows, rows[:, :1].expand_as(rows))
     assert torch.all(cols[:, 1:] > cols[:, :-1]) and torch.allclose(cols, cols[:1].expand_as(cols))
 
@@ -114,3 +122,27 @@ def test_a_planner_with_a_pointer_saves_and_loads_bit_for_bit(processor, tmp_pat
     keys = ("pointer_rows", "pointer_tokens", "pointer_images")
     inputs = {k: v for k, v in batch.items() if k not in keys + ("labels", "pointer_targets")}
     assert torch.equal(model.point(*(batch[k] for k in keys), **inputs), reloaded.point(*(batch[k] for k in keys), **inputs))
+
+
+def _step_batch(encoder):
+    from clap_core.planner.prompts import Conversation
+
+    conv = Conversation("step", "where?", '{"step":"grasp","keypoint":[[1,2],[3,4],[5,6]]}',
+                        images=torch.rand(3, 3, IMAGE_SIZE, IMAGE_SIZE, generator=torch.Generator().manual_seed(0)))
+    batch = encoder.training_batch([conv])
+    keys = ("pointer_rows", "pointer_tokens", "pointer_images")
+    inputs = {k: v for k, v in batch.items() if k not in keys + ("labels", "pointer_targets")}
+    return [batch[k] for k in keys], inputs
+
+
+def test_seven_px_patches_keep_the_language_models_tokens_and_double_the_pointers_grid(processor, processor_7px,
+                                                                                         tmp_path):
+    (pointer_14, inputs_14), (pointer_7, inputs_7) = (_step_batch(Encoder(p)) for p in (processor, processor_7px))
+    assert torch.equal(inputs_7["input_ids"], inputs_14["input_ids"])  # as many image tokens a view
+    model = build_tiny(processor_7px, seed=1, image_size=IMAGE_SIZE, pointer=True, pointer_offsets=True)
+    scores, _, grid = model.point_scores(*pointer_7, **inputs_7)
+    assert grid == (IMAGE_SIZE // 7,) * 2 and scores.logits.shape == (1, 3, (IMAGE_SIZE // 7) ** 2)
+    save_planner(model, processor_7px, tmp_path)
+    reloaded = load_planner(tmp_path, base=None)
+    assert reloaded.vlm.model.visual.config.patch_size == 7
+    assert torch.equal(model.point(*pointer_7, **inputs_7), reloaded.point(*pointer_7, **inputs_7))

@@ -109,6 +109,10 @@ def test_bad_inputs_are_usage_errors_before_anything_is_written(data_dir, tmp_pa
         resolve_planner_config("cpu", no_reason_plan=True)
     with pytest.raises(UsageError, match="needs pointer_head"):  # the library's scenes would train nothing
         _config(pointer_head=False, object_library_text_loss=False)
+    with pytest.raises(UsageError, match="patch_size is 14 or 7"):
+        _config(patch_size=10)
+    with pytest.raises(UsageError, match="patch_size 7 is for the tiny model only"):
+        _config(model="Qwen/Qwen2.5-VL-3B-Instruct", patch_size=7, pointer_head=False, object_library_text_loss=True)
     assert list(tmp_path.iterdir()) == [tmp_path / "empty"] and not any((tmp_path / "empty").iterdir())
 
 
