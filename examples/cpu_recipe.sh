@@ -17,7 +17,7 @@ OBJECT_SCENES=${OBJECT_SCENES:-200}  # per variation, from seed 1000 on: no scen
 LIBRARY_SCENES=${LIBRARY_SCENES:-600}  # the object library's scenes (every palette colour), from seed 5000 on: the pointer's grounding corpus
 IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
 WORKERS=${WORKERS:-2}
-# what the measured run used; the three trainings share the 2 cores for about an hour and a half (RVT-2's two
+# what the measured run used; the three trainings share the 2 cores for about two hours (RVT-2's two
 # stages cost about 1.5 times the actor per step, so it gets fewer steps in at least the same time)
 PLANNER_STEPS=${PLANNER_STEPS:-3000}
 ACTOR_STEPS=${ACTOR_STEPS:-1800}
