@@ -113,18 +113,12 @@ def test_a_planner_with_a_pointer_saves_and_loads_bit_for_bit(processor, tmp_pat
     assert isinstance(reloaded, GroundedPlanner)
     a, b = model.state_dict(), reloaded.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
-    from clap_core.planner.prompts import Conversation
-
-    encoder = Encoder(processor)
-    conv = Conversation("step", "where?", '{"step":"grasp","keypoint":[[1,2],[3,4],[5,6]]}',
-                        images=torch.rand(3, 3, IMAGE_SIZE, IMAGE_SIZE))
-    batch = encoder.training_batch([conv])
-    keys = ("pointer_rows", "pointer_tokens", "pointer_images")
-    inputs = {k: v for k, v in batch.items() if k not in keys + ("labels", "pointer_targets")}
-    assert torch.equal(model.point(*(batch[k] for k in keys), **inputs), reloaded.point(*(batch[k] for k in keys), **inputs))
+    pointer, inputs = _step_batch(Encoder(processor))
+    assert torch.equal(model.point(*pointer, **inputs), reloaded.point(*pointer, **inputs))
 
 
 def _step_batch(encoder):
+    """A step answer's pointer queries and model inputs, as training encodes them."""
     from clap_core.planner.prompts import Conversation
 
     conv = Conversation("step", "where?", '{"step":"grasp","keypoint":[[1,2],[3,4],[5,6]]}',
@@ -137,7 +131,7 @@ def _step_batch(encoder):
 
 def test_seven_px_patches_keep_the_language_models_tokens_and_double_the_pointers_grid(processor, processor_7px,
                                                                                          tmp_path):
-    (pointer_14, inputs_14), (pointer_7, inputs_7) = (_step_batch(Encoder(p)) for p in (processor, processor_7px))
+    (_, inputs_14), (pointer_7, inputs_7) = (_step_batch(Encoder(p)) for p in (processor, processor_7px))
     assert torch.equal(inputs_7["input_ids"], inputs_14["input_ids"])  # as many image tokens a view
     model = build_tiny(processor_7px, seed=1, image_size=IMAGE_SIZE, pointer=True, pointer_offsets=True)
     scores, _, grid = model.point_scores(*pointer_7, **inputs_7)
