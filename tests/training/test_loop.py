@@ -221,12 +221,17 @@ def test_tensorboard_gets_every_line_of_metrics_jsonl(tmp_path):
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=6, val_every=3, save_every=0), log_with="tensorboard")
     events = EventAccumulator(str(run / "trackers" / "clap-line"))
     events.Reload()
+    _assert_every_metrics_line_logged(run, lambda tag: [(e.step, e.value) for e in events.Scalars(tag)])
+
+
+def _assert_every_metrics_line_logged(run, logged):
+    """logged(tag) -> the (step, value) pairs a tracker holds: they are metrics.jsonl's, step for step."""
     rows = read_metrics(run)
     for tag in ("loss", "lr", "val/mae"):
         expected = [(r["step"], r[tag]) for r in rows if tag in r]
-        logged = [(e.step, e.value) for e in events.Scalars(tag)]
-        assert [s for s, _ in logged] == [s for s, _ in expected] and len(expected) >= 2
-        np.testing.assert_allclose([v for _, v in logged], [v for _, v in expected], rtol=1e-6)
+        got = logged(tag)
+        assert [s for s, _ in got] == [s for s, _ in expected] and len(expected) >= 2
+        np.testing.assert_allclose([v for _, v in got], [v for _, v in expected], rtol=1e-6)
 
 
 @pytest.mark.parametrize("name", ["mlflow", "trackio"])
@@ -246,19 +251,15 @@ def test_mlflow_and_trackio_get_every_line_of_metrics_jsonl(tmp_path, monkeypatc
         assert tracked.info.run_name == "run"
 
         def logged(tag):
-            return [(m.step, m.value) for m in client.get_metric_history(tracked.info.run_id, tag)]
+            return sorted((m.step, m.value) for m in client.get_metric_history(tracked.info.run_id, tag))
     else:
         from trackio.sqlite_storage import SQLiteStorage
 
         lines = SQLiteStorage.get_logs("clap-line", run="run")
 
         def logged(tag):
-            return [(line["step"], line[tag]) for line in lines if tag in line]
-    rows = read_metrics(run)
-    for tag in ("loss", "lr", "val/mae"):
-        expected = [(r["step"], r[tag]) for r in rows if tag in r]
-        assert [s for s, _ in sorted(logged(tag))] == [s for s, _ in expected] and len(expected) >= 2
-        np.testing.assert_allclose([v for _, v in sorted(logged(tag))], [v for _, v in expected], rtol=1e-6)
+            return sorted((line["step"], line[tag]) for line in lines if tag in line)
+    _assert_every_metrics_line_logged(run, logged)
 
 
 @pytest.mark.parametrize("name", ["nope", *[n for n in ("wandb", "trackio", "mlflow") if importlib.util.find_spec(n) is None]])
