@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from clap_core.planner.encoding import Encoder, view_images
-from clap_core.planner.model import build_tiny, load_planner, save_planner, tiny_processor
+from clap_core.planner.model import MERGED_PX, build_tiny, load_planner, save_planner, tiny_processor
 from clap_core.planner.pointer import (GroundedPlanner, PointerHead, PointScores, patch_grids, point_values,
                                        query_token_indices, rewrite_points)
 
@@ -28,7 +28,7 @@ def test_patch_grids_put_every_processor_patch_where_it_is_in_the_view(patch, pr
                        torch.zeros(IMAGE_SIZE, IMAGE_SIZE)])
     out = processor.image_processor(images=view_images(rgb[None]), return_tensors="pt")
     patches = out["pixel_values"].reshape(len(out["pixel_values"]), 3, -1).mean(-1)  # (patches, channel)
-    grid = patch_grids(patches, out["image_grid_thw"], merge=28 // patch)[0]
+    grid = patch_grids(patches, out["image_grid_thw"], merge=MERGED_PX // patch)[0]
     rows, cols = grid[0], grid[1]
     assert grid.shape[-2:] == (IMAGE_SIZE // patch,) * 2
     assert torch.all(rows[1:] > rows[:-1]) and torch.allclose(rows, rows[:, :1].expand_as(rows))
