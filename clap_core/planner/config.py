@@ -11,7 +11,7 @@ from ..errors import UsageError
 from ..training import OptimConfig, resolve_job_config
 from .decoding import DECODINGS
 from .model import VISION_MODES
-from .prompts import PromptOptions
+from .prompts import TEXT_LOSSES, PromptOptions
 
 LEVEL_CHOICES = ("train", "l1", "l2", "l3", "l4")
 
@@ -52,9 +52,11 @@ class PlannerConfig:
     # data when the data folder holds them: the grounding corpus that stands in for a VLM's pretraining
     object_library: bool = True
     object_library_weight: float = 1.0  # its passes per epoch, as the other sources' weights
-    # False: the library's answers train the pointer only, not the text, so its names and colours never become
-    # words the language model writes (they still form the pointer's queries)
-    object_library_text_loss: bool = True
+    # which tokens of the library's answers the language model learns to write (TEXT_LOSSES): "all"; "names", the
+    # object names and not their digits (asked to find an "olive cup", it writes "olive cup": every palette colour
+    # becomes a word it can write, as a pretrained VLM's language would give); "none", the pointer only (the names
+    # still form its queries). true / false, as older run folders hold, read as "all" / "none".
+    object_library_text_loss: str = "all"
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
     followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
     augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)
@@ -72,6 +74,8 @@ class PlannerConfig:
     def __post_init__(self):
         for name in ("plan_levels", "object_levels"):  # YAML and JSON give lists
             object.__setattr__(self, name, tuple(getattr(self, name)))
+        if isinstance(self.object_library_text_loss, bool):
+            object.__setattr__(self, "object_library_text_loss", "all" if self.object_library_text_loss else "none")
         problems = []
         if self.image_size < 28 or self.image_size % 28:
             problems.append(f"image_size must be a positive multiple of 28, got {self.image_size}")
@@ -90,8 +94,11 @@ class PlannerConfig:
             bad = [lvl for lvl in getattr(self, name) if lvl not in LEVEL_CHOICES]
             if bad or not getattr(self, name):
                 problems.append(f"{name} lists levels among {', '.join(LEVEL_CHOICES)}, got {list(getattr(self, name))}")
-        if not self.object_library_text_loss and not self.pointer_head:
-            problems.append("object_library_text_loss false leaves the library's scenes only the pointer's loss: "
+        if self.object_library_text_loss not in TEXT_LOSSES:
+            problems.append(f"object_library_text_loss is one of {', '.join(TEXT_LOSSES)}, got "
+                            f"{self.object_library_text_loss!r}")
+        elif self.object_library_text_loss == "none" and not self.pointer_head:
+            problems.append("object_library_text_loss none leaves the library's scenes only the pointer's loss: "
                             "it needs pointer_head")
         if self.pointer_offsets and not self.pointer_head:
             problems.append("pointer_offsets refines the pointer head's readout: it needs pointer_head")

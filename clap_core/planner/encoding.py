@@ -10,7 +10,7 @@ import torch
 
 from .model import EOS, IGNORE
 from .pointer import query_token_indices
-from .prompts import VIEW_NAMES, Conversation
+from .prompts import VIEW_NAMES, Conversation, object_name_spans
 
 # per-token inputs of the processor, and the value that pads each
 TOKEN_FIELDS = {"input_ids": None, "attention_mask": 0, "mm_token_type_ids": 0}
@@ -39,9 +39,23 @@ class Encoder:
     def answer_ids(self, answer: str) -> list[int]:
         return self.tokenizer(answer, add_special_tokens=False)["input_ids"] + [self.eos_id]
 
+    def answer_labels(self, conversation: Conversation) -> torch.Tensor:
+        """The answer's ids (end-of-turn included) where its `text_loss` trains them, IGNORE elsewhere: every
+        token ("all"), the tokens of its object names ("names": a token counts if it overlaps a name) or none."""
+        answer = torch.tensor(self.answer_ids(conversation.answer))
+        if conversation.text_loss == "all":
+            return answer
+        keep = torch.zeros(len(answer), dtype=torch.bool)
+        if conversation.text_loss == "names":
+            offsets = self.tokenizer(conversation.answer, add_special_tokens=False,
+                                     return_offsets_mapping=True)["offset_mapping"]
+            for start, end in object_name_spans(conversation.answer):
+                keep[:len(offsets)] |= torch.tensor([s < end and e > start for s, e in offsets])
+        return answer.masked_fill(~keep, IGNORE)
+
     def training_batch(self, conversations: list[Conversation]) -> dict[str, torch.Tensor]:
-        """Right-padded prompt + answer sequences with labels on the answer tokens (none where the
-        conversation's `text_loss` is off); the images of all
+        """Right-padded prompt + answer sequences with labels on the answer tokens its `text_loss` trains
+        (`answer_labels`); the images of all
         conversations that have them, in order; pointer_rows, pointer_tokens (the batch row and position of
         the token before each point value's first digit), pointer_images (its top view's index among the
         batch's images) and pointer_targets ((Q, 3, 2) pixels)."""
@@ -56,8 +70,7 @@ class Encoder:
                    "attention_mask": torch.ones(prompt_len + len(answer), dtype=torch.long),
                    "mm_token_type_ids": torch.cat([inputs["mm_token_type_ids"][0],
                                                    torch.zeros(len(answer), dtype=inputs["mm_token_type_ids"].dtype)]),
-                   "labels": torch.cat([torch.full((prompt_len,), IGNORE),
-                                        answer if conv.text_loss else torch.full_like(answer, IGNORE)])}
+                   "labels": torch.cat([torch.full((prompt_len,), IGNORE), self.answer_labels(conv)])}
             rows.append(row)
             for key in vision:
                 if key in inputs:

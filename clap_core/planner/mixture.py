@@ -110,9 +110,10 @@ class LanguagePlanConversations(torch.utils.data.Dataset):
 
 class ObjectConversations(torch.utils.data.Dataset):
     """The object-position scenes: named objects -> their pixels (objects outside the box left out).
-    `text_loss` False: the answers train the pointer only (their names still form its queries)."""
+    `text_loss` (prompts.TEXT_LOSSES): which answer tokens the language model learns; "none" trains the pointer
+    only (the names still form its queries)."""
 
-    def __init__(self, scenes: ObjectPositionDataset, text_loss: bool = True):
+    def __init__(self, scenes: ObjectPositionDataset, text_loss: str = "all"):
         self.scenes, self.text_loss = scenes, text_loss
 
     def __len__(self) -> int:

@@ -74,12 +74,17 @@ def tiny_corpus() -> list[str]:
 
 
 def train_tiny_tokenizer(vocab_size: int = TINY_VOCAB):
-    """A byte-level BPE with digits one per token (pixel numbers stay compositional) and Qwen's special
-    tokens, as a transformers fast tokenizer."""
+    """A byte-level BPE with digits one per token (pixel numbers stay compositional), spaces one per token
+    and Qwen's special tokens, as a transformers fast tokenizer. A word is then one token wherever it stands:
+    "olive" in the library's `["olive cup"]` is the token of "the olive cup" in an instruction, so what the
+    library's scenes teach about a word reaches the instructions and plans that use it (with spaces merged
+    into words, as byte-level BPE does by default, the two were different tokens and the instruction's
+    trained nowhere)."""
     from transformers import PreTrainedTokenizerFast
 
     tok = Tokenizer(models.BPE())
     tok.pre_tokenizer = pre_tokenizers.Sequence([pre_tokenizers.Digits(individual_digits=True),
+                                                 pre_tokenizers.Split(" ", behavior="isolated"),
                                                  pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=True)])
     tok.decoder = decoders.ByteLevel()
     trainer = trainers.BpeTrainer(vocab_size=vocab_size, special_tokens=SPECIAL_TOKENS, show_progress=False,

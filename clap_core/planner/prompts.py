@@ -16,6 +16,7 @@ deviation - bad JSON, a missing or extra key, a wrong type, a pixel off the imag
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,6 +26,10 @@ from ..errors import ClapError
 
 N_VIEWS = 3
 VIEW_NAMES = ("top", "front", "side")
+# which of an answer's tokens the language model learns to write: every one, an objects answer's names only, none
+TEXT_LOSSES = ("all", "names", "none")
+# a JSON key whose value is a point value ([[u, v], ...]): in an objects answer, an object's name
+_POINT_KEY = re.compile(r'"((?:[^"\\]|\\.)*)":\[\[')
 
 
 @dataclass(frozen=True)
@@ -46,7 +51,7 @@ class Conversation:
     answer: str
     images: torch.Tensor | None = None  # (3 views, 3, R, R) RGB in [0, 1]
     target: dict = field(default_factory=dict)
-    text_loss: bool = True  # False: the answer only teacher-forces the pointer's queries, its tokens train nothing
+    text_loss: str = "all"  # TEXT_LOSSES; "none": the answer only teacher-forces the pointer's queries
 
 
 class PlannerOutputError(ClapError):
@@ -106,6 +111,11 @@ def objects_prompt(names: list[str]) -> str:
 
 def objects_answer(objects: dict[str, list[list[int]]]) -> str:
     return _dumps({"objects": objects})
+
+
+def object_name_spans(answer: str) -> list[tuple[int, int]]:
+    """(start, end) character spans of the object names in an objects answer, quotes excluded."""
+    return [m.span(1) for m in _POINT_KEY.finditer(answer)]
 
 
 def prompt_vocabulary() -> list[str]:

@@ -16,7 +16,7 @@ language_plan_weight: 0.25
 # the object library's scenes (`clap collect --library-scenes`, where the data has them) train the pointer only:
 # with their text loss the tiny LM wrote library phrases into its steps for unseen colours (L2 37.5 against 57.5
 # without it, bench/results/cpu_recipe/2026-12-18-pointer-library/)
-object_library_text_loss: false
+object_library_text_loss: none
 val_samples: 48
 optim:
   lr: 1.0e-3

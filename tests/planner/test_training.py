@@ -108,12 +108,18 @@ def test_bad_inputs_are_usage_errors_before_anything_is_written(data_dir, tmp_pa
     with pytest.raises(UsageError, match="--no-language-plans"):
         resolve_planner_config("cpu", no_reason_plan=True)
     with pytest.raises(UsageError, match="needs pointer_head"):  # the library's scenes would train nothing
-        _config(pointer_head=False, object_library_text_loss=False)
+        _config(pointer_head=False, object_library_text_loss="none")
+    with pytest.raises(UsageError, match="object_library_text_loss is one of all, names, none"):
+        _config(object_library_text_loss="digits")
     with pytest.raises(UsageError, match="patch_size is 14 or 7"):
         _config(patch_size=10)
     with pytest.raises(UsageError, match="patch_size 7 is for the tiny model only"):
-        _config(model="Qwen/Qwen2.5-VL-3B-Instruct", patch_size=7, pointer_head=False, object_library_text_loss=True)
+        _config(model="Qwen/Qwen2.5-VL-3B-Instruct", patch_size=7, pointer_head=False, object_library_text_loss="all")
     assert list(tmp_path.iterdir()) == [tmp_path / "empty"] and not any((tmp_path / "empty").iterdir())
+
+
+def test_an_older_run_folders_boolean_library_text_loss_reads_as_all_or_none():
+    assert [_config(object_library_text_loss=v).object_library_text_loss for v in (True, False)] == ["all", "none"]
 
 
 def test_presets_and_flags_resolve():
@@ -148,7 +154,7 @@ def test_the_object_library_joins_the_object_positions_and_the_recorded_vocabula
     assert library_names and library_names <= set(vocabulary["objects"])
     # pointer only: the library's answers carry no label, yet their names still query the pointer, and a batch of
     # them alone has a finite loss that reaches the pointer head
-    pointer_only = build_job(data, dataclasses.replace(config, pointer_head=True, object_library_text_loss=False,
+    pointer_only = build_job(data, dataclasses.replace(config, pointer_head=True, object_library_text_loss="none",
                                                        object_library_weight=2.0))
     library = pointer_only.train_dataset().sources["object_library"][0]
     assert pointer_only.train_dataset().counts()["object_library"] == 4
@@ -159,3 +165,9 @@ def test_the_object_library_joins_the_object_positions_and_the_recorded_vocabula
     loss.backward()
     assert parts["text_loss"] == 0 and parts["pointer_loss"] > 0
     assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in model.head.parameters())
+    # names only: the language model learns to write the library's names, each one, and none of its digits
+    names_only = build_job(data, dataclasses.replace(config, pointer_head=True, object_library_text_loss="names"))
+    scene = names_only.train_dataset().sources["object_library"][0][0]
+    labels = names_only.collate([scene])["labels"][0]
+    written = names_only.encoder.tokenizer.decode(labels[labels != -100])
+    assert written == "".join(scene.target["objects"]) and not any(c.isdigit() for c in written)
