@@ -10,7 +10,7 @@ from typing import Any
 from ..errors import UsageError
 from ..training import OptimConfig, resolve_job_config
 from .decoding import DECODINGS
-from .model import VISION_MODES
+from .model import TOKENIZER_SPACES, VISION_MODES
 from .prompts import TEXT_LOSSES, PromptOptions
 
 LEVEL_CHOICES = ("train", "l1", "l2", "l3", "l4")
@@ -35,6 +35,8 @@ class PlannerConfig:
     # the tiny model only: its vision tower's patch side, 14 (Qwen's) or 7 (merged 4 x 4, so the language model
     # reads as many tokens a view while the pointer reads a patch grid twice as fine)
     patch_size: int = 14
+    # the tiny model only: its tokenizer's spaces (model.TOKENIZER_SPACES), merged into the next word or apart
+    tokenizer_spaces: str = "merged"
     # the data mixture: how many passes over each dataset one epoch makes (1: each sample once)
     trajectory_weight: float = 1.0
     language_plan_weight: float = 1.0
@@ -107,6 +109,11 @@ class PlannerConfig:
         elif self.patch_size != 14 and self.model != "tiny":
             problems.append("patch_size 7 is for the tiny model only: a pretrained Qwen keeps its own 14 px patches "
                             f"(model {self.model!r})")
+        if self.tokenizer_spaces not in TOKENIZER_SPACES:
+            problems.append(f"tokenizer_spaces is one of {', '.join(TOKENIZER_SPACES)}, got {self.tokenizer_spaces!r}")
+        elif self.tokenizer_spaces != "merged" and self.model != "tiny":
+            problems.append(f"tokenizer_spaces {self.tokenizer_spaces} is for the tiny model only: a pretrained Qwen "
+                            f"keeps its own tokenizer (model {self.model!r})")
         if self.pointer_head and self.model != "tiny":
             problems.append("pointer_head is for the tiny model only: a pretrained Qwen keeps its own architecture "
                             f"and writes its coordinates itself (model {self.model!r})")

@@ -73,18 +73,19 @@ def tiny_corpus() -> list[str]:
     return lines + ['{"":[[0,1],[2,3]],"":""}', "0123456789"]
 
 
-def train_tiny_tokenizer(vocab_size: int = TINY_VOCAB):
-    """A byte-level BPE with digits one per token (pixel numbers stay compositional), spaces one per token
-    and Qwen's special tokens, as a transformers fast tokenizer. A word is then one token wherever it stands:
-    "olive" in the library's `["olive cup"]` is the token of "the olive cup" in an instruction, so what the
-    library's scenes teach about a word reaches the instructions and plans that use it (with spaces merged
-    into words, as byte-level BPE does by default, the two were different tokens and the instruction's
-    trained nowhere)."""
+# the tiny tokenizer's spaces: merged into the word after them (byte-level BPE's way: ' olive' and 'olive', as in
+# the library's ["olive cup"], are two tokens) or apart, one token each (a word is one token wherever it stands)
+TOKENIZER_SPACES = ("merged", "apart")
+
+
+def train_tiny_tokenizer(vocab_size: int = TINY_VOCAB, spaces: str = "merged"):
+    """A byte-level BPE with digits one per token (pixel numbers stay compositional), spaces as `spaces` says
+    (TOKENIZER_SPACES) and Qwen's special tokens, as a transformers fast tokenizer."""
     from transformers import PreTrainedTokenizerFast
 
     tok = Tokenizer(models.BPE())
-    tok.pre_tokenizer = pre_tokenizers.Sequence([pre_tokenizers.Digits(individual_digits=True),
-                                                 pre_tokenizers.Split(" ", behavior="isolated"),
+    apart = [pre_tokenizers.Split(" ", behavior="isolated")] if spaces == "apart" else []
+    tok.pre_tokenizer = pre_tokenizers.Sequence([pre_tokenizers.Digits(individual_digits=True), *apart,
                                                  pre_tokenizers.ByteLevel(add_prefix_space=False, use_regex=True)])
     tok.decoder = decoders.ByteLevel()
     trainer = trainers.BpeTrainer(vocab_size=vocab_size, special_tokens=SPECIAL_TOKENS, show_progress=False,
@@ -152,8 +153,8 @@ def qwen25_vl_3b_config(tokenizer=None):
     return Qwen2_5_VLConfig(text_config=text, vision_config=vision, tie_word_embeddings=True, **ids)
 
 
-def tiny_processor(image_size: int, patch_size: int = 14):
-    return make_processor(train_tiny_tokenizer(), image_size, patch_size)
+def tiny_processor(image_size: int, patch_size: int = 14, spaces: str = "merged"):
+    return make_processor(train_tiny_tokenizer(spaces=spaces), image_size, patch_size)
 
 
 def build_tiny(processor, seed: int = 0, image_size: int = 224, pointer: bool = False, pointer_weight: float = 1.0,

@@ -65,7 +65,7 @@ class PlannerJob:
         else:
             self.files = {kind: split_episode_files(self.data_dir, config.val_fraction, config.seed, kind)
                           for kind in ("episodes", "object_scenes")}
-        self.processor = tiny_processor(config.image_size, config.patch_size) if config.model == TINY \
+        self.processor = tiny_processor(config.image_size, config.patch_size, config.tokenizer_spaces) if config.model == TINY \
             else load_processor(config.model, config.image_size)
         self.encoder = Encoder(self.processor)
         self._train: Mixture | None = None

@@ -86,7 +86,7 @@ def test_a_step_answers_forced_opening_rides_on_the_prefill_and_its_forced_close
 
 def test_a_name_begun_without_the_prompts_space_is_drafted_from_the_prompts_words(untrained):
     decoder, tokenizer = untrained.decoder, untrained.encoder.tokenizer
-    text = '{"objects":{"button'  # the prompt writes " button": another token in a tokenizer that merges spaces
+    text = '{"objects":{"b'
     answer = tokenizer(text, add_special_tokens=False)["input_ids"]
     draft = decoder._word_draft(answer, text, "push the button with the red base, then stop")
     assert tokenizer.decode(answer + draft).startswith('{"objects":{"button with the red')

@@ -109,6 +109,21 @@ def test_the_tiny_model_trains_every_weight(data_dir):
     assert len(job.trainable_parameters(model)) == len(list(model.parameters()))
 
 
+def test_the_tiny_tokenizers_spaces_apart_give_a_word_one_token_wherever_it_stands():
+    from clap_core.planner.model import train_tiny_tokenizer
+
+    def words(tokenizer, text):
+        return [tokenizer.decode([i]) for i in tokenizer(text, add_special_tokens=False)["input_ids"]]
+
+    apart, merged = train_tiny_tokenizer(spaces="apart"), train_tiny_tokenizer()
+    # the library's answers name an object after a quote, an instruction after a space
+    assert "olive" in words(apart, '{"olive cup"') and "olive" in words(apart, "pick up the olive cup")
+    assert "olive" not in words(merged, '{"olive cup"') and " olive" in words(merged, "pick up the olive cup")
+    for tokenizer in (apart, merged):
+        text = '{"plan":["lift the olive cup 12 cm"]}'
+        assert tokenizer.decode(tokenizer(text)["input_ids"]) == text
+
+
 def test_an_unknown_model_is_a_usage_error(data_dir, tmp_path):
     with pytest.raises(UsageError, match="cannot load the planner"):
         build_job(data_dir, _config(str(tmp_path / "no-such-model")))

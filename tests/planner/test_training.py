@@ -111,6 +111,10 @@ def test_bad_inputs_are_usage_errors_before_anything_is_written(data_dir, tmp_pa
         _config(pointer_head=False, object_library_text_loss="none")
     with pytest.raises(UsageError, match="object_library_text_loss is one of all, names, none"):
         _config(object_library_text_loss="digits")
+    with pytest.raises(UsageError, match="tokenizer_spaces is one of merged, apart"):
+        _config(tokenizer_spaces="none")
+    with pytest.raises(UsageError, match="tokenizer_spaces apart is for the tiny model only"):
+        _config(model="Qwen/Qwen2.5-VL-3B-Instruct", pointer_head=False, tokenizer_spaces="apart")
     with pytest.raises(UsageError, match="patch_size is 14 or 7"):
         _config(patch_size=10)
     with pytest.raises(UsageError, match="patch_size 7 is for the tiny model only"):
