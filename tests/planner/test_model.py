@@ -109,13 +109,12 @@ def test_the_tiny_model_trains_every_weight(data_dir):
     assert len(job.trainable_parameters(model)) == len(list(model.parameters()))
 
 
-def test_the_tiny_tokenizers_spaces_apart_give_a_word_one_token_wherever_it_stands():
-    from clap_core.planner.model import train_tiny_tokenizer
-
+def test_the_tiny_tokenizers_spaces_apart_give_a_word_one_token_wherever_it_stands(data_dir):
     def words(tokenizer, text):
         return [tokenizer.decode([i]) for i in tokenizer(text, add_special_tokens=False)["input_ids"]]
 
-    apart, merged = train_tiny_tokenizer(spaces="apart"), train_tiny_tokenizer()
+    apart, merged = (build_job(data_dir, _config("tiny", tokenizer_spaces=spaces)).encoder.tokenizer
+                      for spaces in ("apart", "merged"))
     # the library's answers name an object after a quote, an instruction after a space
     assert "olive" in words(apart, '{"olive cup"') and "olive" in words(apart, "pick up the olive cup")
     assert "olive" not in words(merged, '{"olive cup"') and " olive" in words(merged, "pick up the olive cup")
