@@ -39,18 +39,19 @@ class Encoder:
     def answer_ids(self, answer: str) -> list[int]:
         return self.tokenizer(answer, add_special_tokens=False)["input_ids"] + [self.eos_id]
 
-    def answer_labels(self, conversation: Conversation) -> torch.Tensor:
-        """The answer's ids (end-of-turn included) where its `text_loss` trains them, IGNORE elsewhere: every
-        token ("all"), the tokens of its object names ("names": a token counts if it overlaps a name) or none."""
-        answer = torch.tensor(self.answer_ids(conversation.answer))
+    def answer_labels(self, conversation: Conversation, answer: torch.Tensor) -> torch.Tensor:
+        """`answer` (its `answer_ids`, end-of-turn included) where the conversation's `text_loss` trains them,
+        IGNORE elsewhere: every token ("all"), the tokens of its object names ("names": a token counts if it
+        overlaps a name) or none."""
         if conversation.text_loss == "all":
             return answer
         keep = torch.zeros(len(answer), dtype=torch.bool)
-        if conversation.text_loss == "names":
-            offsets = self.tokenizer(conversation.answer, add_special_tokens=False,
-                                     return_offsets_mapping=True)["offset_mapping"]
-            for start, end in object_name_spans(conversation.answer):
-                keep[:len(offsets)] |= torch.tensor([s < end and e > start for s, e in offsets])
+        spans = torch.tensor(object_name_spans(conversation.answer) if conversation.text_loss == "names" else [])
+        if len(spans):
+            offsets = torch.tensor(self.tokenizer(conversation.answer, add_special_tokens=False,
+                                                  return_offsets_mapping=True)["offset_mapping"]).reshape(-1, 2)
+            overlaps = (offsets[:, :1] < spans[:, 1]) & (offsets[:, 1:] > spans[:, 0])  # (tokens, names)
+            keep[:len(offsets)] = overlaps.any(1)
         return answer.masked_fill(~keep, IGNORE)
 
     def training_batch(self, conversations: list[Conversation]) -> dict[str, torch.Tensor]:
@@ -70,7 +71,7 @@ class Encoder:
                    "attention_mask": torch.ones(prompt_len + len(answer), dtype=torch.long),
                    "mm_token_type_ids": torch.cat([inputs["mm_token_type_ids"][0],
                                                    torch.zeros(len(answer), dtype=inputs["mm_token_type_ids"].dtype)]),
-                   "labels": torch.cat([torch.full((prompt_len,), IGNORE), self.answer_labels(conv)])}
+                   "labels": torch.cat([torch.full((prompt_len,), IGNORE), self.answer_labels(conv, answer)])}
             rows.append(row)
             for key in vision:
                 if key in inputs:
