@@ -4,16 +4,24 @@ Each variation contributes its instruction paraphrases, each paired with its lan
 paraphrases of the plan's steps made by the project's own templates (verb and noun synonyms, where
 a modifier stands). Which levels contribute is a setting (training tasks by default) and is recorded
 in every sample, so that a reader knows whether a test task's plan was seen in training.
+
+`recolour` redraws the colours a round-1 conversation names (the planner's `plan_recolour`): a pretrained
+language model copies a colour it reads into the plan it writes, whatever the colour; a from-scratch one
+learns which colours go with which task's plan unless it is shown otherwise. The colours drawn for a task
+leave out every colour a test variation of that task names (`held_out_colours`), so no test variation's
+instruction or plan is ever written.
 """
 
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 import torch
 
+from ..tasks.instruction_words import PALETTE
 from ..tasks.registry import is_implemented, level_variations, make_task
 
 # Rewrites of a step's opening words: the first pattern that matches is used; each option list starts
@@ -46,6 +54,8 @@ NOUN_SYNONYMS = {
 }
 # Steps sometimes come with a word that places them in time.
 TIME_WORDS = ["", "now ", "next, "]
+TEST_LEVELS = ("l2", "l3", "l4")
+COLOUR_WORD = re.compile(r"\b(" + "|".join(PALETTE) + r")\b")
 
 
 def _pick(options: list[str], rng: np.random.Generator) -> str:
@@ -62,6 +72,32 @@ def paraphrase_step(step: str, rng: np.random.Generator) -> str:
         if re.search(rf"\b{noun}\b", out) and rng.random() < 0.5:
             out = re.sub(rf"\b{noun}\b", _pick(options, rng), out)
     return _pick(TIME_WORDS, rng) + out
+
+
+@cache
+def held_out_colours(task: str) -> frozenset[str]:
+    """The palette colours that any test-level variation of `task` (a task name) names in its instructions or plan."""
+    colours: set[str] = set()
+    for variation in (v for level in TEST_LEVELS for v in level_variations(level) if is_implemented(v)):
+        test = make_task(variation)
+        if test.name == task:
+            texts = [*test.instructions(), *(step for sub in test.plan().to_json() for step in sub)]
+            colours |= {c for text in texts for c in COLOUR_WORD.findall(text)}
+    return frozenset(colours)
+
+
+def recolour(texts: list[str], task: str, rng: np.random.Generator) -> list[str]:
+    """`texts` (an instruction first, then what is written from it) with each palette colour the first one
+    names replaced, the same way in all of them, by a colour drawn from the palette less `task`'s held-out
+    colours and less every colour the texts already name (so two colours never merge into one). Texts whose
+    instruction names no colour come back unchanged."""
+    named = list(dict.fromkeys(COLOUR_WORD.findall(texts[0])))
+    present = {c for text in texts for c in COLOUR_WORD.findall(text)}
+    choices = [c for c in PALETTE if c not in held_out_colours(task) and c not in present]
+    if not named or len(choices) < len(named):
+        return list(texts)
+    drawn = dict(zip(named, rng.choice(choices, size=len(named), replace=False).tolist()))
+    return [COLOUR_WORD.sub(lambda m: drawn.get(m.group(), m.group()), text) for text in texts]
 
 
 @dataclass(frozen=True)

@@ -60,6 +60,10 @@ class PlannerConfig:
     # still form its queries). true / false, as older run folders hold, read as "all" / "none".
     object_library_text_loss: str = "all"
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
+    # the share of round-1 conversations (both sources) whose colours are redrawn each epoch, never to a colour
+    # a test variation of the task names (clap_core.data.language_plans.recolour): the tiny LM learns to copy
+    # the task's colour into its plan, as a pretrained one does, instead of the training variations' colours
+    plan_recolour: float = 0.0
     followups: int = 5  # m: follow-up observations per keyframe used from the trajectories
     augment: bool = True  # SE(3) augmentation of the trajectory samples (as the paper)
     trajectory_draws: int = 1  # augmented draws of every trajectory observation per epoch (at most view_draws)
@@ -88,6 +92,8 @@ class PlannerConfig:
         for name in ("lora_rank", "lora_alpha", "max_new_tokens", "view_draws", "trajectory_draws"):
             if getattr(self, name) < 1:
                 problems.append(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0 <= self.plan_recolour <= 1:
+            problems.append(f"plan_recolour is a share in [0, 1], got {self.plan_recolour}")
         if not 0 < self.top_p <= 1:
             problems.append(f"top_p must lie in (0, 1], got {self.top_p}")
         if not 0 <= self.val_fraction < 1:

@@ -6,6 +6,8 @@
   episode's metadata without rendering anything;
 - language plans: round-1 conversations for every instruction paraphrase and plan paraphrase, at a
   position in the plan drawn per epoch (the previous step decides the sub-task asked for);
+- round 1 of either source, with the share `recolour` (the planner's `plan_recolour`), has its colours
+  redrawn per epoch (`language_plans.recolour`): text only, so no view contradicts it;
 - object positions: views -> the named objects' pixels, from the training levels' scenes and, as its own
   source, the object library's.
 
@@ -18,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..data.language_plans import LanguagePlanDataset
+from ..data.language_plans import LanguagePlanDataset, recolour
 from ..data.object_positions import ObjectPositionDataset
 from ..data.trajectories import INITIAL_STEP, TrajectoryDataset
 from ..geometry import ViewGeometry
@@ -64,10 +66,14 @@ class StepConversations(torch.utils.data.Dataset):
 class TrajectoryPlanConversations(torch.utils.data.Dataset):
     """Round 1 from the episodes' keyframes (one per episode without the previous step: it would repeat)."""
 
-    def __init__(self, trajectories: TrajectoryDataset, options: PromptOptions):
-        self.episodes, self.options = trajectories.episodes, options
+    def __init__(self, trajectories: TrajectoryDataset, options: PromptOptions, recolour: float = 0.0, seed: int = 0):
+        self.episodes, self.options, self.recolour, self.seed, self.epoch = \
+            trajectories.episodes, options, recolour, seed, 0
         self.items = [(file, k) for file, ep in self.episodes.items()
                       for k in (range(len(ep.keyframes)) if options.last_step else [0])]
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
 
     def __len__(self) -> int:
         return len(self.items)
@@ -77,10 +83,14 @@ class TrajectoryPlanConversations(torch.utils.data.Dataset):
         episode = self.episodes[file]
         previous = episode.keyframes[k - 1].step if k > 0 else INITIAL_STEP
         plan = episode.plan[episode.keyframes[k].subtask] if self.options.last_step else _flat(episode.plan)
-        return _plan_conversation(episode.instruction, previous, plan, self.options)
+        rng = np.random.default_rng([self.seed, self.epoch, index, 1])
+        return _plan_conversation(episode.id, episode.instruction, previous, plan, self.options, self.recolour, rng)
 
 
-def _plan_conversation(instruction: str, previous: str, plan: list[str], options: PromptOptions) -> Conversation:
+def _plan_conversation(variation: str, instruction: str, previous: str, plan: list[str], options: PromptOptions,
+                       recolour_share: float = 0.0, rng: np.random.Generator | None = None) -> Conversation:
+    if recolour_share > 0 and rng.random() < recolour_share:
+        instruction, previous, *plan = recolour([instruction, previous, *plan], variation.rsplit("+", 1)[0], rng)
     return Conversation("plan", prompts.round1_prompt(instruction, previous, options), prompts.round1_answer(plan),
                         target={"plan": list(plan)})
 
@@ -88,8 +98,8 @@ def _plan_conversation(instruction: str, previous: str, plan: list[str], options
 class LanguagePlanConversations(torch.utils.data.Dataset):
     """Round 1 from the language-plan dataset: each epoch, each sample at a step drawn from (seed, epoch, index)."""
 
-    def __init__(self, plans: LanguagePlanDataset, options: PromptOptions, seed: int):
-        self.plans, self.options, self.seed, self.epoch = plans, options, seed, 0
+    def __init__(self, plans: LanguagePlanDataset, options: PromptOptions, seed: int, recolour: float = 0.0):
+        self.plans, self.options, self.seed, self.recolour, self.epoch = plans, options, seed, recolour, 0
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
@@ -99,13 +109,16 @@ class LanguagePlanConversations(torch.utils.data.Dataset):
 
     def __getitem__(self, index: int) -> Conversation:
         sample = self.plans[index]
+        rng = np.random.default_rng([self.seed, self.epoch, index])
         if not self.options.last_step:
-            return _plan_conversation(sample.instruction, INITIAL_STEP, _flat(sample.plan), self.options)
+            return _plan_conversation(sample.variation, sample.instruction, INITIAL_STEP, _flat(sample.plan),
+                                      self.options, self.recolour, rng)
         subtask_of = [m for m, sub in enumerate(sample.plan) for _ in sub]
         steps = _flat(sample.plan)
-        j = int(np.random.default_rng([self.seed, self.epoch, index]).integers(len(steps)))
+        j = int(rng.integers(len(steps)))
         previous = steps[j - 1] if j > 0 else INITIAL_STEP
-        return _plan_conversation(sample.instruction, previous, sample.plan[subtask_of[j]], self.options)
+        return _plan_conversation(sample.variation, sample.instruction, previous, sample.plan[subtask_of[j]],
+                                  self.options, self.recolour, rng)
 
 
 class ObjectConversations(torch.utils.data.Dataset):

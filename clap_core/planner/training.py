@@ -19,12 +19,13 @@ import numpy as np
 import torch
 
 from ..data.dataset import Dataset
-from ..data.language_plans import LanguagePlanDataset
+from ..data.language_plans import LanguagePlanDataset, held_out_colours
 from ..data.object_positions import ObjectPositionDataset
 from ..data.split import split_episode_files
 from ..data.trajectories import TrajectoryConfig, TrajectoryDataset
 from ..errors import UsageError
 from ..geometry import AugmentConfig, ViewGeometry, point_from_pixels, project
+from ..tasks.instruction_words import PALETTE
 from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import level_variations
 from ..config import config_dict
@@ -78,9 +79,10 @@ class PlannerJob:
                 "val_data_dir": recorded_path(self.val_data_dir),
                 "grounding_vocabulary": self.grounding_vocabulary()}
 
-    def grounding_vocabulary(self) -> dict[str, list[str]]:
+    def grounding_vocabulary(self) -> dict:
         """What the planner was shown with pixels to ground: the variations of its training episodes and
-        object scenes, and every object name they put in an answer (a from-scratch planner knows no other)."""
+        object scenes, and every object name they put in an answer (a from-scratch planner knows no other);
+        with `plan_recolour`, also the colours each task's round-1 conversations may be redrawn to."""
         sources = self.train_dataset().sources
         variations, names = set(), set()
         for episode in sources["steps"][0].trajectories.episodes.values():
@@ -90,7 +92,14 @@ class PlannerJob:
                       for scene in sources[name][0].scenes.scenes):
             variations.add(f"{scene.task}+{scene.variation}")
             names |= set(scene.objects)
-        return {"variations": sorted(variations), "objects": sorted(names)}
+        vocabulary: dict = {"variations": sorted(variations), "objects": sorted(names)}
+        if self.config.plan_recolour > 0:
+            planned = {v for v in variations if v != LIBRARY_ID}
+            if "language_plans" in sources:
+                planned |= {s.variation for s in sources["language_plans"][0].plans.samples}
+            vocabulary["plan_colours"] = {task: [c for c in PALETTE if c not in held_out_colours(task)]
+                                          for task in sorted({v.rsplit("+", 1)[0] for v in planned})}
+        return vocabulary
 
     # --- the model
     def build_model(self) -> torch.nn.Module:
@@ -146,10 +155,11 @@ class PlannerJob:
             trajectories = self._trajectories(self.data_dir, self.files["episodes"][0], cfg.augment)
             sources = {"steps": (StepConversations(trajectories, options), cfg.trajectory_weight)}
             if cfg.reason_plan:
-                sources["trajectory_plans"] = (TrajectoryPlanConversations(trajectories, options), cfg.trajectory_weight)
+                sources["trajectory_plans"] = (TrajectoryPlanConversations(trajectories, options, cfg.plan_recolour,
+                                                                           cfg.seed), cfg.trajectory_weight)
             if cfg.language_plans:
                 plans = LanguagePlanDataset(cfg.plan_levels, cfg.plan_paraphrases, cfg.seed)
-                sources["language_plans"] = (LanguagePlanConversations(plans, options, cfg.seed),
+                sources["language_plans"] = (LanguagePlanConversations(plans, options, cfg.seed, cfg.plan_recolour),
                                              cfg.language_plan_weight)
             if cfg.object_positions:
                 files = self.files["object_scenes"][0]
