@@ -10,7 +10,7 @@ from safetensors.torch import load_file
 from clap_core.data.trajectories import TrajectoryConfig, TrajectoryDataset
 from clap_core.errors import UsageError
 from clap_core.geometry import ViewGeometry, Views
-from clap_core.planner import Planner, PlannerConfig, build_job, resolve_planner_config
+from clap_core.planner import Planner, PlannerConfig, build_job, prompts, resolve_planner_config
 from clap_core.training import OptimConfig, read_metrics, train
 
 from .conftest import IMAGE_SIZE
@@ -115,6 +115,8 @@ def test_bad_inputs_are_usage_errors_before_anything_is_written(data_dir, tmp_pa
         _config(tokenizer_spaces="none")
     with pytest.raises(UsageError, match="tokenizer_spaces apart is for the tiny model only"):
         _config(model="Qwen/Qwen2.5-VL-3B-Instruct", pointer_head=False, tokenizer_spaces="apart")
+    with pytest.raises(UsageError, match=r"plan_recolour is a share in \[0, 1\]"):
+        _config(plan_recolour=1.5)
     with pytest.raises(UsageError, match="patch_size is 14 or 7"):
         _config(patch_size=10)
     with pytest.raises(UsageError, match="patch_size 7 is for the tiny model only"):
@@ -136,6 +138,41 @@ def test_presets_and_flags_resolve():
     assert paper.optim.epochs == 0.5 and paper.optim.steps is None
     one_round = resolve_planner_config("cpu", no_reason_plan=True, no_language_plans=True)
     assert dataclasses.asdict(one_round)["reason_plan"] is False
+
+
+def test_recoloured_round_one_copies_a_new_colour_from_the_task_into_the_plan(data_dir):
+    from clap_core.data.language_plans import COLOUR_WORD, held_out_colours
+
+    plain = build_job(data_dir, _config(language_plans=True))
+    recoloured = build_job(data_dir, _config(language_plans=True, plan_recolour=1.0))
+    seen = set()
+    for source in ("trajectory_plans", "language_plans"):
+        before, after = plain.train_dataset().sources[source][0], recoloured.train_dataset().sources[source][0]
+        for i in range(len(before)):
+            a, b = before[i], after[i]
+            variation = before.plans[i].variation if source == "language_plans" else before.episodes[before.items[i][0]].id
+            held_out = held_out_colours(variation.split("+")[0])
+            if not COLOUR_WORD.search(a.prompt):  # open_drawer and the colourless tasks stay as they were
+                assert (a.prompt, a.answer) == (b.prompt, b.answer)
+                continue
+            task_colours = set(COLOUR_WORD.findall(b.prompt.split("\n")[0]))
+            assert task_colours != set(COLOUR_WORD.findall(a.prompt.split("\n")[0]))
+            assert set(COLOUR_WORD.findall(b.answer)) <= task_colours and not task_colours & held_out
+            assert prompts.parse_plan(b.answer) == b.target["plan"]
+            seen |= task_colours
+    assert len(seen) > 5
+    # redrawn each epoch, the same draws for the same seed; validation is never recoloured
+    again = build_job(data_dir, _config(language_plans=True, plan_recolour=1.0)).train_dataset().sources
+    plans = recoloured.train_dataset().sources["trajectory_plans"][0]
+    epoch0 = [plans[i].prompt for i in range(len(plans))]
+    assert epoch0 == [again["trajectory_plans"][0][i].prompt for i in range(len(plans))]
+    plans.set_epoch(1)
+    assert [plans[i].prompt for i in range(len(plans))] != epoch0
+    val_a, val_b = plain.val_dataset(), recoloured.val_dataset()
+    assert [c.prompt for c in val_a] == [c.prompt for c in val_b]
+    colours = recoloured.grounding_vocabulary()["plan_colours"]
+    assert not {"azure", "rose", "white"} & set(colours["push_button"]) and "olive" in colours["push_button"]
+    assert "plan_colours" not in plain.grounding_vocabulary()
 
 
 def test_the_object_library_joins_the_object_positions_and_the_recorded_vocabulary(data_dir, tmp_path):
