@@ -1,11 +1,11 @@
 """Per-variation success (%) of evaluation folders side by side, with level means over all seeds and per
-seed: table.py NAME=DIR ..."""
+seed: table.py NAME=DIR[,DIR...] ... (a name's folders together: an evaluation split by level)"""
 import json, sys
 from pathlib import Path
 cols = [a.split("=", 1) for a in sys.argv[1:]]
 data, order, levels, seeds = {}, [], {}, set()
-for name, d in cols:
-    for line in Path(d, "results.jsonl").read_text().splitlines():
+for name, dirs in cols:
+    for line in (line for d in dirs.split(",") for line in Path(d, "results.jsonl").read_text().splitlines()):
         r = json.loads(line)
         v = r["variation_id"]
         if v not in order: order.append(v)
