@@ -291,7 +291,8 @@ class Decoder:
             if points and text.endswith(POINT_START):
                 pixels = self.model.read_point(state["out"].hidden_states[-1][0, -1], grids)
                 digits = rewrite_points("[[0,0],[0,0],[0,0]]", [pixels])[2:-2]  # "u,v],[u,v],[u,v"
-                matcher.accept_string(digits)
+                if not matcher.accept_string(digits):  # the readout stays inside the view, so the grammar takes it
+                    raise RuntimeError(f"the grammar refused the pointer's pixels {digits!r} after {text!r}")
                 text += digits
                 ending = self._forced_ending(matcher, bitmask)
                 if ending is not None:  # the keypoint closes the answer: nothing left for the model to choose

@@ -145,14 +145,15 @@ class PointerHead(torch.nn.Module):
 
     def readout(self, scores: PointScores, h: int, w: int) -> torch.Tensor:
         """-> (Q, 3, 2) pixels: the softmax-weighted mean, over the 3 x 3 patches round the best one, of their
-        centres (moved by their offsets, if any)."""
+        centres (moved by their offsets, if any), kept inside the view (an offset may reach past its edge)."""
         logits = scores.logits
         centres = self.centres(h, w, logits)
         best = centres[logits.argmax(-1)]  # (Q, 3, 2)
         near = ((centres[None, None] - best[:, :, None]).abs() <= self.patch_size * 1.01).all(-1)
         weights = torch.softmax(logits.masked_fill(~near, float("-inf")), dim=-1)
         points = centres if scores.offsets is None else centres + scores.offsets
-        return (weights[..., None] * points).sum(-2)
+        last = torch.tensor([w, h], dtype=logits.dtype, device=logits.device) * self.patch_size - 1
+        return torch.minimum((weights[..., None] * points).sum(-2).clamp(min=0), last)
 
 
 class GroundedPlanner(torch.nn.Module):

@@ -73,6 +73,14 @@ def test_offsets_move_the_readout_off_the_patch_grid_and_are_trained_towards_the
     centre = torch.tensor([2 * PATCH + (PATCH - 1) / 2, PATCH + (PATCH - 1) / 2])
     pixels = head.readout(PointScores(logits, offsets), h, w)[0]
     assert torch.allclose(pixels, (centre + torch.tensor([3.0, -2.0])).expand(3, 2))
+    # an offset past the view's edge reads out at the edge: a pixel every answer grammar accepts
+    corner = torch.full((1, 3, h * w), -30.0)
+    corner[0, 0, 0], corner[0, 1, h * w - 1], corner[0, 2, w - 1] = 10.0, 10.0, 10.0
+    outward = torch.zeros(1, 3, h * w, 2)
+    outward[0, 0, 0], outward[0, 1, -1], outward[0, 2, w - 1] = torch.tensor([-9.0, -9.0]), 9.0, torch.tensor([9.0, -9.0])
+    edge = head.readout(PointScores(corner, outward), h, w)[0]
+    last = w * PATCH - 1
+    assert torch.equal(edge, torch.tensor([[0.0, 0.0], [last, last], [last, 0.0]]))
     # a few steps on the loss alone bring the read-out point to a target between patch centres
     target = (centre + torch.tensor([4.0, 5.0])).expand(1, 3, 2)
     queries, grids = torch.randn(1, 8), torch.randn(3, 8, h, w)
