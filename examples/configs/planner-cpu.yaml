@@ -13,10 +13,15 @@ pointer_head: true
 pointer_weight: 1.0
 pointer_offsets: true
 language_plan_weight: 0.25
-# the object library's scenes (`clap collect --library-scenes`, where the data has them) train the pointer only:
-# with their text loss the tiny LM wrote library phrases into its steps for unseen colours (L2 37.5 against 57.5
-# without it, bench/results/cpu_recipe/2026-12-18-pointer-library/)
-object_library_text_loss: none
+# the object library's scenes (`clap collect --library-scenes`, where the data has them) train the pointer and
+# their object names, not their digits (with every token trained the tiny LM wrote library phrases into its steps,
+# bench/results/cpu_recipe/2026-12-18-pointer-library/); spaces are tokens of their own, so that "olive" is one
+# token in a name and in an instruction; and half the round-1 conversations have their colours redrawn (never to
+# a test variation's), so that the plan copies the task's colour: L2 60.0 against 50.6 with neither, RVT-2 53.1
+# (bench/results/cpu_recipe/2026-12-18-recolour/)
+object_library_text_loss: names
+tokenizer_spaces: apart
+plan_recolour: 0.5
 val_samples: 48
 optim:
   lr: 1.0e-3
