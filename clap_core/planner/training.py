@@ -94,7 +94,8 @@ class PlannerJob:
             names |= set(scene.objects)
         vocabulary: dict = {"variations": sorted(variations), "objects": sorted(names)}
         if self.config.plan_recolour > 0:
-            planned = {v for v in variations if v != LIBRARY_ID}
+            planned = {e.id for e in sources["steps"][0].trajectories.episodes.values()} \
+                if "trajectory_plans" in sources else set()
             if "language_plans" in sources:
                 planned |= {s.variation for s in sources["language_plans"][0].plans.samples}
             vocabulary["plan_colours"] = {task: [c for c in PALETTE if c not in held_out_colours(task)]
