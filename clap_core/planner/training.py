@@ -84,18 +84,18 @@ class PlannerJob:
         object scenes, and every object name they put in an answer (a from-scratch planner knows no other);
         with `plan_recolour`, also the colours each task's round-1 conversations may be redrawn to."""
         sources = self.train_dataset().sources
-        variations, names = set(), set()
+        episodes, names = set(), set()
         for episode in sources["steps"][0].trajectories.episodes.values():
-            variations.add(episode.id)
+            episodes.add(episode.id)
             names |= {name for kf in episode.keyframes for name in kf.objects}
+        variations = set(episodes)
         for scene in (scene for name in ("object_positions", "object_library") if name in sources
                       for scene in sources[name][0].scenes.scenes):
             variations.add(f"{scene.task}+{scene.variation}")
             names |= set(scene.objects)
         vocabulary: dict = {"variations": sorted(variations), "objects": sorted(names)}
         if self.config.plan_recolour > 0:
-            planned = {e.id for e in sources["steps"][0].trajectories.episodes.values()} \
-                if "trajectory_plans" in sources else set()
+            planned = set(episodes) if "trajectory_plans" in sources else set()
             if "language_plans" in sources:
                 planned |= {s.variation for s in sources["language_plans"][0].plans.samples}
             vocabulary["plan_colours"] = {task: [c for c in PALETTE if c not in held_out_colours(task)]
