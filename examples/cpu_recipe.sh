@@ -28,32 +28,48 @@ EVAL_EPISODES=${EVAL_EPISODES:-5}
 L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
 L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
 
-clap collect "$OUT/data" --tasks "$L1" --episodes-per-variation "$EPISODES" --image-size "$IMAGE" --workers "$WORKERS"
-clap collect "$OUT/data" --tasks "$L1" --object-scenes "$OBJECT_SCENES" --seed 1000 --image-size "$IMAGE" --workers "$WORKERS"
-if [ "$LIBRARY_SCENES" -gt 0 ]; then
-  clap collect "$OUT/data" --library-scenes "$LIBRARY_SCENES" --seed 5000 --image-size "$IMAGE" --workers "$WORKERS"
-fi
-# GemBench's validation seed is 100: held-out episodes and object scenes of the same variations
-clap collect "$OUT/val" --tasks "$L1" --episodes-per-variation 5 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
-clap collect "$OUT/val" --tasks "$L1" --object-scenes 25 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
-
+# each stage's start, end and minutes, appended to $OUT/wall_times.tsv (a rerun appends the stages it redoes)
+timed() {
+  local name=$1; shift
+  local started; started=$(date -u +%FT%TZ)
+  local t0=$SECONDS
+  "$@"
+  mkdir -p "$OUT"
+  [ -f "$OUT/wall_times.tsv" ] || printf 'stage\tstarted\tended\tseconds\n' > "$OUT/wall_times.tsv"
+  printf '%s\t%s\t%s\t%d\n' "$name" "$started" "$(date -u +%FT%TZ)" $((SECONDS - t0)) >> "$OUT/wall_times.tsv"
+}
 train() {  # a finished run folder is kept; an interrupted one resumes
   local out=$1; shift
   if [ -f "$out/model/training_state.pt" ]; then "$@" --out "$out" --resume; else "$@" --out "$out"; fi
 }
-# independent runs side by side, one torch thread each
-export OMP_NUM_THREADS=1
-train "$OUT/planner" clap finetune-planner "$OUT/data" --val-data "$OUT/val" --steps "$PLANNER_STEPS" & p1=$!
-train "$OUT/actor" clap train-actor "$OUT/data" --val-data "$OUT/val" --steps "$ACTOR_STEPS" & p2=$!
-train "$OUT/rvt2" clap train-actor "$OUT/data" --val-data "$OUT/val" --baseline rvt2 --steps "$RVT2_STEPS" & p3=$!
-wait $p1; wait $p2; wait $p3  # each wait fails the script if its run failed
-
 evaluate() {
   local name=$1; shift
   clap evaluate --tasks "$L1,$L2" --seeds "$EVAL_SEEDS" --episodes "$EVAL_EPISODES" --image-size "$IMAGE" \
     --workers "$WORKERS" --videos 1 --out "$OUT/eval/$name" "$@"
 }
-evaluate clap --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
-evaluate planner-oracle --policy clap --planner oracle --actor "$OUT/actor"
-evaluate actor-oracle --policy clap --planner "$OUT/planner" --actor oracle
-evaluate rvt2 --policy rvt2 --checkpoint "$OUT/rvt2"
+timed collect-episodes clap collect "$OUT/data" --tasks "$L1" --episodes-per-variation "$EPISODES" --image-size "$IMAGE" --workers "$WORKERS"
+timed collect-object-scenes clap collect "$OUT/data" --tasks "$L1" --object-scenes "$OBJECT_SCENES" --seed 1000 --image-size "$IMAGE" --workers "$WORKERS"
+if [ "$LIBRARY_SCENES" -gt 0 ]; then
+  timed collect-library-scenes clap collect "$OUT/data" --library-scenes "$LIBRARY_SCENES" --seed 5000 --image-size "$IMAGE" --workers "$WORKERS"
+fi
+# GemBench's validation seed is 100: held-out episodes and object scenes of the same variations
+timed collect-val-episodes clap collect "$OUT/val" --tasks "$L1" --episodes-per-variation 5 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
+timed collect-val-object-scenes clap collect "$OUT/val" --tasks "$L1" --object-scenes 25 --seed 100 --image-size "$IMAGE" --workers "$WORKERS"
+
+# independent runs side by side, one torch thread each; should the script stop (a failed job, Ctrl-C), the jobs
+# still running stop with it (background jobs of a script ignore Ctrl-C) and resume on the next run
+trap 'kill $(jobs -p) 2>/dev/null || true' EXIT
+export OMP_NUM_THREADS=1
+timed train-planner train "$OUT/planner" clap finetune-planner "$OUT/data" --val-data "$OUT/val" --steps "$PLANNER_STEPS" & planner=$!
+timed train-actor train "$OUT/actor" clap train-actor "$OUT/data" --val-data "$OUT/val" --steps "$ACTOR_STEPS" & actor=$!
+timed train-rvt2 train "$OUT/rvt2" clap train-actor "$OUT/data" --val-data "$OUT/val" --baseline rvt2 --steps "$RVT2_STEPS" & rvt2=$!
+# each evaluation starts as soon as the runs it needs are done, so that no core waits for the slowest training
+# (the planner is the first to finish, then the actor, then RVT-2); each wait fails the script if its job failed
+wait $planner
+timed eval-actor-oracle evaluate actor-oracle --policy clap --planner "$OUT/planner" --actor oracle & actor_oracle=$!
+wait $actor
+timed eval-clap evaluate clap --policy clap --planner "$OUT/planner" --actor "$OUT/actor" & clap_eval=$!
+timed eval-planner-oracle evaluate planner-oracle --policy clap --planner oracle --actor "$OUT/actor" & planner_oracle=$!
+wait $rvt2
+timed eval-rvt2 evaluate rvt2 --policy rvt2 --checkpoint "$OUT/rvt2" & rvt2_eval=$!
+wait $actor_oracle; wait $clap_eval; wait $planner_oracle; wait $rvt2_eval
