@@ -177,6 +177,8 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
         step = state["step"]
         if step > total:
             raise UsageError(f"{run_dir} is at step {step}, past the {total} steps asked: resume with more steps")
+        if step == total:  # a finished run asked for no more steps: its folder stays as it is, provenance included
+            return {}
         # a longer run (--steps/--epochs): the schedule continues over the new total from this step
         for group, base_lr in zip(optimizer.param_groups, scheduler.base_lrs):
             group["lr"] = base_lr * lr_factor(step, total, optim.warmup_steps, optim.min_lr_ratio)

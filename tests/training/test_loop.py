@@ -102,6 +102,18 @@ def test_training_lowers_the_loss_and_writes_the_run_folder(tmp_path):
     assert config["kind"] == "line" and config["optim"]["steps"] == 40 and config["provenance"] == provenance()
 
 
+def test_resuming_a_finished_run_with_no_more_steps_leaves_its_folder_as_it_was(tmp_path):
+    run = tmp_path / "run"
+    train(LineJob(), run, OPTIM)
+    config = json.loads((run / "config.json").read_text())
+    config["provenance"]["git_commit"] = "0" * 40  # trained by other code than this resume's
+    (run / "config.json").write_text(json.dumps(config))
+    before = {p.relative_to(run): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+    train(LineJob(), run, OPTIM, resume=True)  # what a rerun of a recipe does with a run it finished
+    after = {p.relative_to(run): p.read_bytes() for p in sorted(run.rglob("*")) if p.is_file()}
+    assert after == before
+
+
 def test_resume_after_a_kill_reproduces_the_uninterrupted_run(tmp_path):
     whole = tmp_path / "whole"
     train(LineJob(), whole, OPTIM)
