@@ -23,7 +23,7 @@ PLANNER_STEPS=${PLANNER_STEPS:-3000}
 ACTOR_STEPS=${ACTOR_STEPS:-1800}
 RVT2_STEPS=${RVT2_STEPS:-1300}
 EVAL_SEEDS=${EVAL_SEEDS:-200,300}  # two of GemBench's five test seeds (its protocol: 200-600, 20 episodes each)
-EVAL_EPISODES=${EVAL_EPISODES:-5}
+EVAL_EPISODES=${EVAL_EPISODES:-10}
 
 L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
 L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
