@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# CLAP end to end on 2 CPU cores (about three hours): collect a small training set of three tasks (8 training
-# variations) with 200 object-position scenes per variation and 600 scenes of the object library in every palette
-# colour (what grounds the planner's pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
-# baseline on the same data, then
-# score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
+# CLAP end to end on 2 CPU cores (bench/results/cpu_recipe/2026-12-22-one-sitting/: 70 minutes in one sitting
+# with EVAL_EPISODES=5 on an idle 2-core machine; about 90 at the default 10, whose evaluations cost 38 more
+# core-minutes): collect a small training set of three tasks (8 training variations) with 200 object-position
+# scenes per variation and 600 scenes of the object library in every palette colour (what grounds the planner's
+# pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
+# baseline on the same data, then score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
 # planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those 8 L1 variations and the 8 L2
 # variations that give the same tasks new colours.
 #   bash examples/cpu_recipe.sh                 # everything under runs/cpu-recipe
 #   OUT=/tmp/r EPISODES=5 PLANNER_STEPS=200 ACTOR_STEPS=200 RVT2_STEPS=100 bash examples/cpu_recipe.sh   # quicker
 # Every step resumes: rerunning the script skips what is done (collect and evaluate resume; a finished
-# training run is kept).
+# training run is kept). An evaluation folder keeps its episode count: other EVAL_EPISODES need another OUT
+# or the old OUT/eval moved away. Each stage's wall time is appended to OUT/wall_times.tsv.
 set -euo pipefail
 OUT=${OUT:-runs/cpu-recipe}
 EPISODES=${EPISODES:-10}          # demonstrations per training variation (GemBench's paper setting: 20 or 100)
@@ -17,13 +19,14 @@ OBJECT_SCENES=${OBJECT_SCENES:-200}  # per variation, from seed 1000 on: no scen
 LIBRARY_SCENES=${LIBRARY_SCENES:-600}  # the object library's scenes (every palette colour), from seed 5000 on: the pointer's grounding corpus
 IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
 WORKERS=${WORKERS:-2}
-# what the measured run used; the three trainings share the 2 cores for about two hours (RVT-2's two
-# stages cost about 1.5 times the actor per step, so it gets fewer steps in at least the same time)
+# what the measured run used; the three trainings share the 2 cores for about an hour (planner 39 min,
+# actor 50, RVT-2 61: RVT-2's two stages cost about 1.5 times the actor per step, so it gets fewer steps in at
+# least the same time)
 PLANNER_STEPS=${PLANNER_STEPS:-3000}
 ACTOR_STEPS=${ACTOR_STEPS:-1800}
 RVT2_STEPS=${RVT2_STEPS:-1300}
 EVAL_SEEDS=${EVAL_SEEDS:-200,300}  # two of GemBench's five test seeds (its protocol: 200-600, 20 episodes each)
-EVAL_EPISODES=${EVAL_EPISODES:-10}
+EVAL_EPISODES=${EVAL_EPISODES:-10}  # per variation and seed: 320 episodes a policy
 
 L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
 L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
