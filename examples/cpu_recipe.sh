@@ -4,9 +4,9 @@
 # core-minutes): collect a small training set of three tasks (8 training variations) with 200 object-position
 # scenes per variation and 600 scenes of the object library in every palette colour (what grounds the planner's
 # pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
-# baseline on the same data, then score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor alone), the expert's actions at the
-# planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those 8 L1 variations and the 8 L2
-# variations that give the same tasks new colours.
+# baseline on the same data, then score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor
+# alone), the expert's actions at the planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those
+# 8 L1 variations and the 8 L2 variations that give the same tasks new colours.
 #   bash examples/cpu_recipe.sh                 # everything under runs/cpu-recipe
 #   OUT=/tmp/r EPISODES=5 PLANNER_STEPS=200 ACTOR_STEPS=200 RVT2_STEPS=100 bash examples/cpu_recipe.sh   # quicker
 # Every step resumes: rerunning the script skips what is done (collect and evaluate resume; a finished
