@@ -92,11 +92,16 @@ def test_offsets_move_the_readout_off_the_patch_grid_and_are_trained_towards_the
         return float((head.readout(head.score(queries, grids, first), h, w) - target).norm(dim=-1).mean())
 
     before = error()
-    for _ in range(200):
+    # at a constant rate Adam circles the target 0.5-1.7 px off; a rate decaying to zero settles within 0.04 px
+    # on any of 30 initialisations (it failed on another CPU at 200 constant steps: 1.16 against 1.0)
+    steps = 300
+    schedule = torch.optim.lr_scheduler.LambdaLR(optim, lambda step: 1 - step / steps)
+    for _ in range(steps):
         optim.zero_grad()
         head.loss(head.score(queries, grids, first), target, h, w).backward()
         optim.step()
-    assert error() < 1.0 < before
+        schedule.step()
+    assert error() < 0.5 < before
 
 
 def test_point_values_are_found_rewritten_and_queried_before_their_first_digit(processor):
