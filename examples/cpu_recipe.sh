@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # CLAP end to end on 2 CPU cores (bench/results/cpu_recipe/2026-12-22-one-sitting/: 70 minutes in one sitting
-# with EVAL_EPISODES=5 on an idle 2-core machine; about 90 at the default 10, whose evaluations cost 38 more
-# core-minutes): collect a small training set of three tasks (8 training variations) with 200 object-position
+# with EVAL_EPISODES=5 on an idle 2-core AMD EPYC machine, about 90 at the default 10, whose evaluations cost 38
+# more core-minutes; slower cores take longer): collect a small training set of three tasks (8 training variations) with 200 object-position
 # scenes per variation and 600 scenes of the object library in every palette colour (what grounds the planner's
 # pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
 # baseline on the same data, then score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor
