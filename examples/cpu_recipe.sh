@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # CLAP end to end on 2 CPU cores (bench/results/cpu_recipe/2026-12-22-one-sitting/: 70 minutes in one sitting
 # with EVAL_EPISODES=5 on an idle 2-core AMD EPYC machine, about 90 at the default 10, whose evaluations cost 38
-# more core-minutes; slower cores take longer): collect a small training set of three tasks (8 training variations) with 200 object-position
-# scenes per variation and 600 scenes of the object library in every palette colour (what grounds the planner's
+# more core-minutes; slower cores take longer): collect a small training set of three tasks (8 training
+# variations) with 200 object-position scenes per variation and 600 scenes of the object library in every palette colour (what grounds the planner's
 # pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
 # baseline on the same data, then score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor
 # alone), the expert's actions at the planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those
@@ -31,7 +31,7 @@ EVAL_EPISODES=${EVAL_EPISODES:-10}  # per variation and seed: 320 episodes a pol
 L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
 L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
 
-# each stage's start, end and minutes, appended to $OUT/wall_times.tsv (a rerun appends the stages it redoes)
+# each stage's start, end and seconds, appended to $OUT/wall_times.tsv (a rerun appends the stages it redoes)
 timed() {
   local name=$1; shift
   local started; started=$(date -u +%FT%TZ)
