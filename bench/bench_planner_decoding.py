@@ -54,8 +54,10 @@ from clap_core.tasks.env import EnvConfig, TaskEnv  # noqa: E402
 torch.set_num_threads(ARGS.threads)
 
 METRICS = ("parsed", "plan_exact_match", "step_exact_match", "keypoint_cm_median", "keypoint_cm_p90",
+           "keypoint_cm_views_mean_median", "keypoint_cm_views_mean_p90",
            "keypoint_px_median", "keypoint_px_p90", "keypoint_cm_step_right", "baseline_keypoint_cm",
            "baseline_keypoint_model_step_cm", "keypoint_text_cm", "object_cm_median", "object_cm_p90",
+           "object_cm_views_mean_median", "object_cm_views_mean_p90",
            "object_px_median", "image_loss", "image_loss_shuffled_views", "parsed_count", "keypoint_cm_count",
            "object_cm_count")
 

@@ -24,20 +24,31 @@ def project(points: torch.Tensor, geometry: ViewGeometry = ViewGeometry()) -> tu
 
 
 def point_from_pixels(pixels: torch.Tensor, geometry: ViewGeometry = ViewGeometry(),
-                      visible: torch.Tensor | None = None) -> torch.Tensor:
+                      visible: torch.Tensor | None = None, spread: torch.Tensor | None = None) -> torch.Tensor:
     """The 3D point (..., 3) that best explains pixel positions (..., V, 2) in the views, in least squares
     over the views where `visible` (..., V) is True (all by default).
 
     The views are axis-aligned, so the normal equations are diagonal: each coordinate is the mean of the
-    estimates of the views that see it, and a coordinate that no visible view sees is NaN."""
+    estimates of the views that see it, and a coordinate that no visible view sees is NaN. With `spread`
+    (..., V, 2), each pixel coordinate's standard deviation in pixels (positive), the mean is weighted by
+    the inverse variances: the most likely point under independent Gaussian errors, so that a view that
+    cannot see where a point is (a flat target seen edge-on) gives way to one that can."""
     pixels = pixels if pixels.is_floating_point() else pixels.double()
     a, b = geometry.affine(like=pixels)
     a2, b2 = a[:, :2], b[:, :2]  # (V,2,3), (V,2): the rows of u and v
-    weight = torch.ones(pixels.shape[:-1], dtype=pixels.dtype, device=pixels.device) if visible is None \
-        else visible.to(pixels.dtype)
-    # sum_v w_v A_v^T A_v p = sum_v w_v A_v^T (pixel_v - b_v), with a diagonal left-hand side
-    diagonal = torch.einsum("...v,vki,vki->...i", weight, a2, a2)
-    rhs = torch.einsum("...v,vki,...vk->...i", weight, a2, pixels - b2)
+    weight = torch.ones(pixels.shape, dtype=pixels.dtype, device=pixels.device)
+    if visible is not None:
+        weight = weight * visible.to(pixels.dtype)[..., None]
+    if spread is not None:
+        spread = torch.as_tensor(spread, dtype=pixels.dtype, device=pixels.device)
+        if spread.shape[-2:] != pixels.shape[-2:] or not bool((spread > 0).all()):
+            raise ValueError(f"spread must be positive pixel deviations shaped like the pixels {tuple(pixels.shape)}, "
+                             f"got {tuple(spread.shape)}")
+        weight = weight / spread ** 2
+    # sum_v A_v^T W_v A_v p = sum_v A_v^T W_v (pixel_v - b_v), W_v the weights of the view's u and v rows:
+    # a diagonal left-hand side
+    diagonal = torch.einsum("...vk,vki,vki->...i", weight, a2, a2)
+    rhs = torch.einsum("...vk,vki,...vk->...i", weight, a2, pixels - b2)
     return torch.where(diagonal > 0, rhs / diagonal.clamp(min=torch.finfo(pixels.dtype).tiny), torch.nan)
 
 

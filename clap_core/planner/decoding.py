@@ -98,6 +98,15 @@ class Answer:
     generated: str  # the text the model wrote (under grammar decoding with a pointer: the same as text)
     tokens: int  # tokens the model chose (forced text not counted)
     forwards: int = 0  # forward passes of the model (prefill included)
+    # the pointer's spread (3, 2) of every point value, in text order (none without a pointer or views)
+    spreads: tuple[torch.Tensor, ...] = ()
+
+    def spread_by_key(self) -> dict[str, torch.Tensor]:
+        """Each point value's spread under its key (an object's name, or "keypoint"); a repeated name keeps
+        its last value's, as the parser keeps its last pixels. Empty where the keys and the spreads do not
+        pair up (free text with a malformed point value)."""
+        keys = prompts.point_keys(self.text)
+        return dict(zip(keys, self.spreads)) if len(keys) == len(self.spreads) else {}
 
 
 class Decoder:
@@ -147,22 +156,25 @@ class Decoder:
                                   eos_token_id=self.encoder.eos_id, **settings)
         new = out[0, inputs["input_ids"].shape[1]:]
         text = self.encoder.tokenizer.decode(new, skip_special_tokens=True)
-        return Answer(self._pointed(conversation, text), text, int(len(new)), int(len(new)))
+        pointed, spreads = self._pointed(conversation, text)
+        return Answer(pointed, text, int(len(new)), int(len(new)), spreads)
 
-    def _pointed(self, conversation: Conversation, text: str) -> str:
-        """`text` with every point value replaced by the pointer's readout (a planner without one: unchanged)."""
+    def _pointed(self, conversation: Conversation, text: str) -> tuple[str, tuple[torch.Tensor, ...]]:
+        """`text` with every point value replaced by the pointer's readout, and the readouts' spreads (a
+        planner without one: unchanged, no spreads)."""
         if not self.pointer or conversation.images is None:
-            return text
+            return text, ()
         answered = Conversation(conversation.kind, conversation.prompt, text, conversation.images)
         batch = self.encoder.training_batch([answered])
         if len(batch["pointer_rows"]) == 0:
-            return text
+            return text, ()
         device = next(self.model.parameters()).device
         batch = {k: v.to(device) for k, v in batch.items()}
         model_inputs = {k: batch[k] for k in ("input_ids", "attention_mask", "mm_token_type_ids", "pixel_values",
                                               "image_grid_thw")}
-        pixels = self.model.point(batch["pointer_rows"], batch["pointer_tokens"], batch["pointer_images"], **model_inputs)
-        return rewrite_points(text, list(pixels.cpu()))
+        pixels, spread = self.model.point(batch["pointer_rows"], batch["pointer_tokens"], batch["pointer_images"],
+                                          **model_inputs)
+        return rewrite_points(text, list(pixels.cpu())), tuple(spread.cpu())
 
     # --- grammar: the constrained loop on the KV cache
     def _choose(self, logits: torch.Tensor, sample: bool) -> int:
@@ -245,7 +257,7 @@ class Decoder:
         def feed_text() -> None:  # the answer so far in the tokenization training used
             feed(tokenizer(text, add_special_tokens=False)["input_ids"])
 
-        chosen, closing_point = 0, False
+        chosen, closing_point, spreads = 0, False, []
         prompt_ids = inputs["input_ids"][0].tolist()
         verified = None  # the logits after the last accepted draft token, computed by the verifying forward
         budget = longest_answer(conversation.kind, self.image_size, self.options) + 1
@@ -289,7 +301,8 @@ class Decoder:
                 text += forced
             feed_text()
             if points and text.endswith(POINT_START):
-                pixels = self.model.read_point(state["out"].hidden_states[-1][0, -1], grids)
+                pixels, spread = self.model.read_point(state["out"].hidden_states[-1][0, -1], grids)
+                spreads.append(spread.cpu())
                 digits = rewrite_points("[[0,0],[0,0],[0,0]]", [pixels])[2:-2]  # "u,v],[u,v],[u,v"
                 if not matcher.accept_string(digits):  # the readout stays inside the view, so the grammar takes it
                     raise RuntimeError(f"the grammar refused the pointer's pixels {digits!r} after {text!r}")
@@ -300,7 +313,7 @@ class Decoder:
                     break
                 feed_text()
                 closing_point = True
-        return Answer(text, text, chosen, state["forwards"])
+        return Answer(text, text, chosen, state["forwards"], tuple(spreads))
 
     def _masked_choice(self, logits, matcher, bitmask, special_tokens, banned, sample: bool) -> int:
         """The next token under the grammar's mask (special tokens and `banned` ones masked too)."""

@@ -10,8 +10,11 @@ projection per view, scored against that view's patch features from the vision t
 merge (a 3 x 3 convolution gives each patch its neighbours, so a point beside an object can be pointed
 at). Training: soft cross-entropy against a Gaussian over the patch centres (sigma `SIGMA_PATCHES`)
 beside the text loss. Readout: the softmax-weighted mean of the patch centres in the 3 x 3 patches round
-the best one. The text side is unchanged (the model still writes its digits); `rewrite_points` puts the
-readout into the answer text, which is then parsed as any answer.
+the best one, and the spread of the whole softmax along each image axis (its standard deviation), which
+says how sure a view is: lifting weighs each view's estimate by it (`geometry.point_from_pixels`), so a
+view that cannot see where a flat target lies does not pull the point off. The text side is unchanged
+(the model still writes its digits); `rewrite_points` puts the readout into the answer text, which is then
+parsed as any answer.
 
 Patch order: each view must be one attention window of the vision tower (`window_size` at least the view
 side: the tiny config's), so the tower's output is in the processor's order, 2 x 2 merge blocks in raster
@@ -95,6 +98,13 @@ class PointScores(NamedTuple):
         return PointScores(self.logits.float(), None if self.offsets is None else self.offsets.float())
 
 
+class PointReadout(NamedTuple):
+    """Read-out points of Q queries: pixels (Q, 3, 2) and their spread (Q, 3, 2), the standard deviation in
+    pixels of each view's softmax along u and v."""
+    pixels: torch.Tensor
+    spread: torch.Tensor
+
+
 class PointerHead(torch.nn.Module):
     """offsets: also regress, per patch, where the point lies relative to the patch centre (up to
     OFFSET_PATCHES patches away), so that the readout is not bound to the patch grid."""
@@ -143,17 +153,23 @@ class PointerHead(torch.nn.Module):
         miss = (scores.offsets - offset).abs().sum(-1) / self.patch_size
         return loss + (miss * near).sum() / near.sum().clamp(min=1)
 
-    def readout(self, scores: PointScores, h: int, w: int) -> torch.Tensor:
-        """-> (Q, 3, 2) pixels: the softmax-weighted mean, over the 3 x 3 patches round the best one, of their
-        centres (moved by their offsets, if any), kept inside the view (an offset may reach past its edge)."""
+    def readout(self, scores: PointScores, h: int, w: int) -> PointReadout:
+        """The points: the softmax-weighted mean, over the 3 x 3 patches round the best one, of their centres
+        (moved by their offsets, if any), kept inside the view (an offset may reach past its edge); their
+        spread: the standard deviation of the whole softmax over the patches' points along u and v, floored
+        at the sigma the training targets have (a perfectly sure view's softmax is the target Gaussian)."""
         logits = scores.logits
         centres = self.centres(h, w, logits)
+        points = centres if scores.offsets is None else centres + scores.offsets  # (hw, 2) or (Q, 3, hw, 2)
         best = centres[logits.argmax(-1)]  # (Q, 3, 2)
         near = ((centres[None, None] - best[:, :, None]).abs() <= self.patch_size * 1.01).all(-1)
         weights = torch.softmax(logits.masked_fill(~near, float("-inf")), dim=-1)
-        points = centres if scores.offsets is None else centres + scores.offsets
         last = torch.tensor([w, h], dtype=logits.dtype, device=logits.device) * self.patch_size - 1
-        return torch.minimum((weights[..., None] * points).sum(-2).clamp(min=0), last)
+        pixels = torch.minimum((weights[..., None] * points).sum(-2).clamp(min=0), last)
+        probs = torch.softmax(logits, dim=-1)[..., None]
+        mean = (probs * points).sum(-2, keepdim=True)
+        spread = ((probs * (points - mean) ** 2).sum(-2)).sqrt().clamp(min=SIGMA_PATCHES * self.patch_size)
+        return PointReadout(pixels, spread)
 
 
 class GroundedPlanner(torch.nn.Module):
@@ -216,10 +232,11 @@ class GroundedPlanner(torch.nn.Module):
         return self._run(inputs, use_cache=True, **kwargs)
 
     @torch.no_grad()
-    def read_point(self, query: torch.Tensor, grids: torch.Tensor) -> torch.Tensor:
-        """(3, 2) pixels for one query (text_dim,) over one conversation's three views' grids."""
+    def read_point(self, query: torch.Tensor, grids: torch.Tensor) -> PointReadout:
+        """(3, 2) pixels and their spread for one query (text_dim,) over one conversation's three views' grids."""
         scores = self.head.score(query[None], grids.to(query.dtype), torch.zeros(1, dtype=torch.long, device=query.device))
-        return self.head.readout(scores.float(), *grids.shape[-2:])[0]
+        pixels, spread = self.head.readout(scores.float(), *grids.shape[-2:])
+        return PointReadout(pixels[0], spread[0])
 
     def forward(self, pointer_rows=None, pointer_tokens=None, pointer_images=None, pointer_targets=None, **inputs):
         """With `labels` among the inputs: the text loss on logits at the answer positions only."""
@@ -234,8 +251,8 @@ class GroundedPlanner(torch.nn.Module):
                 "pointer_loss": pointer.detach()}
 
     @torch.no_grad()
-    def point(self, rows, tokens, images, **inputs) -> torch.Tensor:
-        """(Q, 3, 2) pixels read out for the queries."""
+    def point(self, rows, tokens, images, **inputs) -> PointReadout:
+        """The points (Q, 3, 2) read out for the queries, with their spread."""
         scores, _, (h, w) = self.point_scores(rows, tokens, images, **inputs)
         return self.head.readout(scores.float(), h, w)
 

@@ -118,6 +118,11 @@ def object_name_spans(answer: str) -> list[tuple[int, int]]:
     return [m.span(1) for m in _POINT_KEY.finditer(answer)]
 
 
+def point_keys(answer: str) -> list[str]:
+    """The key of every point value of an answer, in text order: the objects' names, then "keypoint"."""
+    return [json.loads(f'"{m.group(1)}"') for m in _POINT_KEY.finditer(answer)]
+
+
 def prompt_vocabulary() -> list[str]:
     """The prompts' fixed words, for the tiny tokenizer's corpus."""
     options = PromptOptions()

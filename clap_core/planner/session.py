@@ -12,10 +12,13 @@ Answers are decoded under their grammar by default (clap_core.planner.decoding: 
 Round 1 (the plan of the current sub-task) runs when a sub-task begins: at the first call, and at the
 first call after one whose step was the last step of the current plan (that step has been executed by
 the time of this call). Which plan step a generated step is, is the plan step most like it (word
-sequence similarity, `plan_position`), so a paraphrased or slightly wrong last step still ends the sub-task. Without the previous step as input (the last-step ablation) round 1 gives the
-whole plan and runs once; in one-round mode it never runs. Round 2 runs at every call. A call whose
+sequence similarity, `plan_position`), so a paraphrased or slightly wrong last step still ends the
+sub-task. Without the previous step as input (the last-step ablation) round 1 gives the whole plan and
+runs once; in one-round mode it never runs. Round 2 runs at every call. A call whose
 output does not parse keeps the session as it was (the same rounds run again on the next call) and
-reports the typed error in `PlannerStep.error` instead of raising.
+reports the typed error in `PlannerStep.error` instead of raising. The keypoint is lifted from its
+pixels in the three views; under a pointer head each view's estimate weighs by how sure its readout is
+(`PlannerStep.keypoint_spread`), so a view that cannot see the point gives way to those that can.
 """
 
 from __future__ import annotations
@@ -34,7 +37,7 @@ from ..tasks.env import Observation
 from ..training import from_plain, model_dir, read_config
 from . import prompts
 from .config import PlannerConfig
-from .decoding import Decoder
+from .decoding import Answer, Decoder
 from .encoding import Encoder
 from .model import TINY, load_planner, load_processor
 from .prompts import Conversation, PlannerOutputError
@@ -61,6 +64,7 @@ class PlannerStep:
     step: str | None = None  # the step instruction for the actor
     keypoint_pixels: torch.Tensor | None = None  # (3, 2)
     keypoint: torch.Tensor | None = None  # (3,) world metres
+    keypoint_spread: torch.Tensor | None = None  # (3, 2) a pointer's spread in pixels per view and axis, else None
     raw: dict[str, str] = field(default_factory=dict)  # "plan" / "step": the generated texts
     error: PlannerOutputError | None = None
     planned: bool = False  # round 1 ran in this call
@@ -107,11 +111,11 @@ class PlannerSession:
     def needs_plan(self) -> bool:
         return self.options.reason_plan and (self.plan is None or (self.plan_done and self.options.last_step))
 
-    def _generate(self, out: "PlannerStep", conversation: Conversation, sample: bool) -> str:
+    def _generate(self, out: "PlannerStep", conversation: Conversation, sample: bool) -> Answer:
         answer = self.planner.decoder.answer(conversation, sample, seed=self.seed * 1_000_003 + self.calls)
         out.generated_tokens += answer.tokens
         out.forwards += answer.forwards
-        return answer.text
+        return answer
 
     def views(self, seen: Observation | Views) -> Views:
         """The canonical views the planner reads: given, or fused and rendered from a live observation."""
@@ -133,18 +137,20 @@ class PlannerSession:
             plan = self.plan
             if self.needs_plan():
                 prompt = prompts.round1_prompt(self.instruction, self.previous_step, self.options)
-                out.raw["plan"] = self._generate(out, Conversation("plan", prompt, ""), sample)
+                out.raw["plan"] = self._generate(out, Conversation("plan", prompt, ""), sample).text
                 plan, out.planned = prompts.parse_plan(out.raw["plan"]), True
                 self.plan, self.plan_done, out.plan = plan, False, plan
             prompt = prompts.round2_prompt(self.instruction, plan or [], self.previous_step, self.options)
-            out.raw["step"] = self._generate(out, Conversation("step", prompt, "", images=rgb.detach().cpu().float()),
-                                             sample)
+            generated = self._generate(out, Conversation("step", prompt, "", images=rgb.detach().cpu().float()), sample)
+            out.raw["step"] = generated.text
             answer = prompts.parse_round2(out.raw["step"], cfg.image_size, self.options)
         except PlannerOutputError as e:
             out.error = e
         else:
             out.objects, out.step, out.keypoint_pixels = answer.objects, answer.step, answer.keypoint_pixels
-            out.keypoint = point_from_pixels(answer.keypoint_pixels, self.planner.geometry)
+            # a pointer's readout weighs each view by how sure it is (geometry.point_from_pixels)
+            out.keypoint_spread = generated.spread_by_key().get("keypoint")
+            out.keypoint = point_from_pixels(answer.keypoint_pixels, self.planner.geometry, spread=out.keypoint_spread)
             self.previous_step = answer.step
             self.plan_done = plan is not None and plan_position(answer.step, plan) == len(plan) - 1
         out.seconds = time.perf_counter() - start

@@ -241,7 +241,8 @@ def _to(batch: dict, device) -> dict:
 class Tally:
     """Values per metric; `summary` gives means, and medians and 90th percentiles of the `DISTRIBUTIONS`."""
 
-    DISTRIBUTIONS = ("keypoint_cm", "keypoint_px", "object_cm", "object_px")
+    DISTRIBUTIONS = ("keypoint_cm", "keypoint_px", "object_cm", "object_px", "keypoint_cm_views_mean",
+                     "object_cm_views_mean")
 
     def __init__(self):
         self.values: dict[str, list[float]] = {}
@@ -263,10 +264,12 @@ class Tally:
 def score_answer(tally: Tally, conv: prompts.Conversation, answer: Answer, cfg: PlannerConfig, geometry: ViewGeometry,
                  baseline: dict[str, np.ndarray]) -> None:
     """One validation answer's metrics: parse rate; plan and step exact match; the keypoint's error in pixels
-    (mean over views) and cm (3D through the views), over all answers and over those whose step is right; the
-    same for the keypoint as the text wrote it (keypoint_text_cm: differs from keypoint_cm under a pointer head);
-    the baseline (the training mean keypoint of a step instruction, the mean of all where unseen) under the
-    true step and under the step the model chose; each object's error, overall and per object name."""
+    (mean over views) and cm (3D through the views, each view weighed by the pointer's spread as the session
+    lifts it), over all answers and over those whose step is right; the same for the keypoint as the text
+    wrote it (keypoint_text_cm: differs from keypoint_cm under a pointer head); the 3D errors with the views
+    weighed alike (keypoint_cm_views_mean, object_cm_views_mean: what the spread buys); the baseline (the
+    training mean keypoint of a step instruction, the mean of all where unseen) under the true step and
+    under the step the model chose; each object's error, overall and per object name."""
     try:
         if conv.kind == "plan":
             tally.add("plan_exact_match", prompts.parse_plan(answer.text) == conv.target["plan"])
@@ -283,11 +286,14 @@ def score_answer(tally: Tally, conv: prompts.Conversation, answer: Answer, cfg: 
             tally.add(f"{conv.kind}_exact_match", 0)
         return
     tally.add("parsed", 1)
+    spreads = answer.spread_by_key()
     for name, truth in conv.target["objects"].items():
         if name in objects:
+            truth = torch.as_tensor(truth, dtype=torch.float64)
             px = _pixel_error(objects[name], truth)
-            cm = _cm(objects[name], torch.tensor(truth, dtype=torch.float64), geometry)
-            for key, value in (("object_px", px), ("object_cm", cm), (f"object_cm/{name}", cm)):
+            cm = _cm(objects[name], truth, geometry, spreads.get(name))
+            for key, value in (("object_px", px), ("object_cm", cm), (f"object_cm/{name}", cm),
+                               ("object_cm_views_mean", _cm(objects[name], truth, geometry))):
                 tally.add(key, value)
     if conv.kind != "step":
         return
@@ -296,24 +302,31 @@ def score_answer(tally: Tally, conv: prompts.Conversation, answer: Answer, cfg: 
     tally.add("step_exact_match", right)
     truth, truth_px = conv.target["keypoint"].double(), conv.target["keypoint_pixels"]
     px = _pixel_error(parsed.keypoint_pixels, truth_px)
-    cm = 100 * float(torch.linalg.norm(point_from_pixels(parsed.keypoint_pixels, geometry) - truth))
+    cm = _cm_to(parsed.keypoint_pixels, truth, geometry, spreads.get("keypoint"))
     tally.add("keypoint_px", px)
     tally.add("keypoint_cm", cm)
+    tally.add("keypoint_cm_views_mean", _cm_to(parsed.keypoint_pixels, truth, geometry))
     if right:
         tally.add("keypoint_cm_step_right", cm)
     if answer.generated != answer.text:
         written = prompts.parse_round2(answer.generated, cfg.image_size, cfg.prompt_options).keypoint_pixels
-        tally.add("keypoint_text_cm", 100 * float(torch.linalg.norm(point_from_pixels(written, geometry) - truth)))
+        tally.add("keypoint_text_cm", _cm_to(written, truth, geometry))
     for name, step in (("baseline_keypoint", conv.target["step"]), ("baseline_keypoint_model_step", parsed.step)):
         guess = torch.as_tensor(baseline.get(step, everywhere))
         tally.add(f"{name}_cm", 100 * float(torch.linalg.norm(guess - truth)))
         tally.add(f"{name}_px", _pixel_error(project(guess, geometry)[0], truth_px))
 
 
-def _cm(pixels, truth_pixels, geometry: ViewGeometry) -> float:
-    """3D distance in cm between the points two (3, 2) pixel sets give through the views."""
-    return 100 * float(torch.linalg.norm(point_from_pixels(torch.as_tensor(pixels, dtype=torch.float64), geometry)
-                                         - point_from_pixels(truth_pixels, geometry)))
+def _cm_to(pixels, point: torch.Tensor, geometry: ViewGeometry, spread=None) -> float:
+    """3D distance in cm between the point (3, 2) pixels give through the views (weighed by `spread`) and `point`."""
+    return 100 * float(torch.linalg.norm(point_from_pixels(torch.as_tensor(pixels, dtype=torch.float64), geometry,
+                                                           spread=spread) - point))
+
+
+def _cm(pixels, truth_pixels, geometry: ViewGeometry, spread=None) -> float:
+    """3D distance in cm between the points two (3, 2) pixel sets give through the views (the first's views
+    weighed by `spread`)."""
+    return _cm_to(pixels, point_from_pixels(truth_pixels, geometry), geometry, spread)
 
 
 def _pixel_error(predicted, truth) -> float:

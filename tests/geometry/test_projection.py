@@ -43,6 +43,24 @@ def test_pixels_back_to_3d_with_one_view_missing():
     assert torch.allclose(only_top[:2], point[:2]) and torch.isnan(only_top[2])
 
 
+def test_a_view_that_cannot_tell_where_the_point_is_gives_way_to_the_views_that_can():
+    point = torch.tensor([0.3, 0.1, 0.76], dtype=torch.float64)
+    pixels, _ = project(point, GEOMETRY)
+    wrong = pixels.clone()
+    wrong[1, 0] += 20  # the front view's column (y) points at another target on the same row
+    spread = torch.ones(3, 2, dtype=torch.float64)
+    plain = point_from_pixels(wrong, GEOMETRY)
+    assert abs(float(plain[1] - point[1])) > 5 * GEOMETRY.pixel_size[1]  # the mean takes half the miss
+    assert torch.allclose(point_from_pixels(wrong, GEOMETRY, spread=spread), plain)  # equal spreads: the mean
+    spread[1, 0] = 20.0  # the front view is unsure of its column
+    weighted = point_from_pixels(wrong, GEOMETRY, spread=spread)
+    assert float((weighted - point).abs().max()) < GEOMETRY.pixel_size[1] / 10
+    batched = point_from_pixels(wrong.expand(4, 3, 2), GEOMETRY, spread=spread.expand(4, 3, 2))
+    assert torch.allclose(batched, weighted.expand(4, 3))
+    with pytest.raises(ValueError, match="positive"):
+        point_from_pixels(wrong, GEOMETRY, spread=torch.zeros(3, 2))
+
+
 def _heatmaps_peaked_at(points: torch.Tensor, geometry: ViewGeometry, sigma: float = 1.5) -> torch.Tensor:
     """Gaussian logits around each point's projection in each view: (B, V, R, R)."""
     pixels, _ = project(points, geometry)  # (B, V, 2)

@@ -1,11 +1,13 @@
-"""Constrained decoding: every answer parses, whatever the model; forced text costs no forward pass; the
-session follows the plan through paraphrases and reads what a user has."""
+"""Constrained decoding: every answer parses, whatever the model; forced text costs no forward pass; a
+pointer's answer says how sure each point is; the session follows the plan through paraphrases, lifts its
+keypoint by the pointer's spread and reads what a user has."""
 
 import pytest
 import torch
 
 from clap_core.data.trajectories import INITIAL_STEP
 from clap_core.errors import UsageError
+from clap_core.geometry import Views, point_from_pixels
 from clap_core.planner import Planner, PlannerConfig, prompts
 from clap_core.planner.decoding import Decoder, check_decoding
 from clap_core.planner.model import build_tiny
@@ -105,6 +107,26 @@ def test_free_decoding_is_plain_generation_and_a_bad_decoding_a_usage_error(untr
     assert answer.tokens == 12 and answer.text == answer.generated  # no point value: nothing rewritten
     with pytest.raises(UsageError, match="grammar, free"):
         check_decoding("beam")
+
+
+@pytest.mark.parametrize("decoding", ["grammar", "free"])
+def test_a_pointer_answer_says_how_sure_each_of_its_points_is(untrained, decoding):
+    decoder = Decoder.for_config(untrained.model, untrained.encoder, untrained.config, decoding)
+    answer = decoder.answer(_conversations()["step"])
+    keys = prompts.point_keys(answer.text)
+    assert keys[-1:] == ["keypoint"] or decoding == "free"  # the grammar always ends on the keypoint
+    assert len(answer.spreads) == len(keys) and all(s.shape == (3, 2) and bool((s > 0).all()) for s in answer.spreads)
+    assert list(answer.spread_by_key()) == list(dict.fromkeys(keys))
+
+
+def test_the_sessions_keypoint_weighs_each_view_by_the_pointers_spread(untrained):
+    rgb = _conversations()["step"].images
+    r = IMAGE_SIZE
+    views = Views(rgb, torch.zeros(3, 3, r, r), torch.zeros(3, r, r), torch.ones(3, r, r, dtype=torch.bool))
+    out = untrained.session("push the red button").step(views)
+    assert out.error is None and out.keypoint_spread.shape == (3, 2)
+    assert torch.equal(out.keypoint, point_from_pixels(out.keypoint_pixels, untrained.geometry,
+                                                       spread=out.keypoint_spread))
 
 
 def test_the_plan_step_a_paraphrase_stands_for():

@@ -6,8 +6,8 @@ import torch
 
 from clap_core.planner.encoding import Encoder, view_images
 from clap_core.planner.model import MERGED_PX, build_tiny, load_planner, save_planner, tiny_processor
-from clap_core.planner.pointer import (GroundedPlanner, PointerHead, PointScores, patch_grids, point_values,
-                                       query_token_indices, rewrite_points)
+from clap_core.planner.pointer import (SIGMA_PATCHES, GroundedPlanner, PointerHead, PointScores, patch_grids,
+                                       point_values, query_token_indices, rewrite_points)
 
 from .conftest import IMAGE_SIZE
 
@@ -43,11 +43,25 @@ def test_readout_is_the_peak_patch_centre_refined_by_its_neighbours():
     logits[0, 1, 0] = logits[0, 1, 1] = 10.0  # view 1: two neighbours alike -> their midpoint
     logits[0, 2, 3 * w + 3] = 10.0
     logits[0, 2, 0] = 9.0  # a far second peak is ignored
-    pixels = head.readout(PointScores(logits), h, w)[0]
+    pixels = head.readout(PointScores(logits), h, w).pixels[0]
     centre = (PATCH - 1) / 2
     assert torch.allclose(pixels[0], torch.tensor([2 * PATCH + centre, PATCH + centre]))
     assert torch.allclose(pixels[1], torch.tensor([PATCH / 2 + centre, centre]))
     assert torch.allclose(pixels[2], torch.tensor([3 * PATCH + centre, 3 * PATCH + centre]))
+
+
+def test_the_spread_says_how_sure_each_view_is_along_each_axis():
+    head = PointerHead(text_dim=8, vision_dim=8, patch_size=PATCH)
+    h = w = 4
+    logits = torch.full((1, 3, h * w), -30.0)
+    logits[0, 0, 1 * w + 2] = 10.0  # view 0: one patch
+    logits[0, 1, 2 * w + 0] = logits[0, 1, 2 * w + 3] = 10.0  # view 1: two far patches on one row (u unsure)
+    logits[0, 2, 0] = logits[0, 2, 3 * w] = 10.0  # view 2: two far patches in one column (v unsure)
+    spread = head.readout(PointScores(logits), h, w).spread[0]
+    floor = SIGMA_PATCHES * PATCH  # a single patch is as sure as the training target allows
+    assert torch.allclose(spread[0], torch.tensor([floor, floor]))
+    assert torch.allclose(spread[1], torch.tensor([1.5 * PATCH, floor]))  # half the distance between the peaks
+    assert torch.allclose(spread[2], torch.tensor([floor, 1.5 * PATCH]))
 
 
 def test_the_loss_is_lowest_when_the_scores_peak_at_the_target():
@@ -71,14 +85,14 @@ def test_offsets_move_the_readout_off_the_patch_grid_and_are_trained_towards_the
     offsets = torch.zeros(1, 3, h * w, 2)
     offsets[..., 1 * w + 2, :] = torch.tensor([3.0, -2.0])
     centre = torch.tensor([2 * PATCH + (PATCH - 1) / 2, PATCH + (PATCH - 1) / 2])
-    pixels = head.readout(PointScores(logits, offsets), h, w)[0]
+    pixels = head.readout(PointScores(logits, offsets), h, w).pixels[0]
     assert torch.allclose(pixels, (centre + torch.tensor([3.0, -2.0])).expand(3, 2))
     # an offset past the view's edge reads out at the edge: a pixel every answer grammar accepts
     corner = torch.full((1, 3, h * w), -30.0)
     corner[0, 0, 0], corner[0, 1, h * w - 1], corner[0, 2, w - 1] = 10.0, 10.0, 10.0
     outward = torch.zeros(1, 3, h * w, 2)
     outward[0, 0, 0], outward[0, 1, -1], outward[0, 2, w - 1] = torch.tensor([-9.0, -9.0]), 9.0, torch.tensor([9.0, -9.0])
-    edge = head.readout(PointScores(corner, outward), h, w)[0]
+    edge = head.readout(PointScores(corner, outward), h, w).pixels[0]
     last = w * PATCH - 1
     assert torch.equal(edge, torch.tensor([[0.0, 0.0], [last, last], [last, 0.0]]))
     # a few steps on the loss alone bring the read-out point to a target between patch centres
@@ -89,7 +103,7 @@ def test_offsets_move_the_readout_off_the_patch_grid_and_are_trained_towards_the
 
     @torch.no_grad()
     def error():
-        return float((head.readout(head.score(queries, grids, first), h, w) - target).norm(dim=-1).mean())
+        return float((head.readout(head.score(queries, grids, first), h, w).pixels - target).norm(dim=-1).mean())
 
     before = error()
     # at a constant rate Adam circles the target 0.5-1.7 px off; a rate decaying to zero settles within 0.04 px
@@ -127,7 +141,7 @@ def test_a_planner_with_a_pointer_saves_and_loads_bit_for_bit(processor, tmp_pat
     a, b = model.state_dict(), reloaded.state_dict()
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     pointer, inputs = _step_batch(Encoder(processor))
-    assert torch.equal(model.point(*pointer, **inputs), reloaded.point(*pointer, **inputs))
+    assert all(map(torch.equal, model.point(*pointer, **inputs), reloaded.point(*pointer, **inputs)))
 
 
 def _step_batch(encoder):
@@ -152,4 +166,4 @@ def test_seven_px_patches_keep_the_language_models_tokens_and_double_the_pointer
     save_planner(model, processor_7px, tmp_path)
     reloaded = load_planner(tmp_path, base=None)
     assert reloaded.vlm.model.visual.config.patch_size == 7
-    assert torch.equal(model.point(*pointer_7, **inputs_7), reloaded.point(*pointer_7, **inputs_7))
+    assert all(map(torch.equal, model.point(*pointer_7, **inputs_7), reloaded.point(*pointer_7, **inputs_7)))

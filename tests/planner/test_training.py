@@ -9,8 +9,10 @@ from safetensors.torch import load_file
 
 from clap_core.data.trajectories import TrajectoryConfig, TrajectoryDataset
 from clap_core.errors import UsageError
-from clap_core.geometry import ViewGeometry, Views
+from clap_core.geometry import ViewGeometry, Views, project
 from clap_core.planner import Planner, PlannerConfig, build_job, prompts, resolve_planner_config
+from clap_core.planner.decoding import Answer
+from clap_core.planner.training import Tally, score_answer
 from clap_core.training import OptimConfig, read_metrics, train
 
 from .conftest import IMAGE_SIZE
@@ -59,7 +61,7 @@ def test_overfit_planner_replays_its_training_episodes_step_by_step(overfit_run,
             assert out.planned == (k == 0) and out.plan == episode.plan[0]
             assert out.step == episode.keyframes[k].step
             assert (out.keypoint_pixels - sample["keypoint_pixels"]).abs().max() <= 3, (out.raw, sample["keypoint_pixels"])
-            # each coordinate is the mean of two views' estimates, each within 3 px
+            # each coordinate is a weighted mean of two views' estimates, each within 3 px
             assert torch.linalg.norm(out.keypoint - sample["keypoint"]) <= 3 * 3 ** 0.5 * pixel
         assert session.plan_done and session.step(views).planned  # the plan's last step done: round 1 again
 
@@ -68,7 +70,24 @@ def test_validation_metrics_are_logged(overfit_run):
     _, run = overfit_run
     final = read_metrics(run)[-1]
     assert {"val/step_exact_match", "val/plan_exact_match", "val/keypoint_px", "val/keypoint_cm",
-            "val/baseline_keypoint_cm", "val/parsed"} <= set(final)
+            "val/keypoint_cm_views_mean", "val/baseline_keypoint_cm", "val/parsed"} <= set(final)
+
+
+def test_validation_lifts_a_pointers_objects_by_its_spread_and_reports_the_plain_mean_beside():
+    geometry = ViewGeometry(resolution=IMAGE_SIZE)
+    truth = project(torch.tensor([0.3, 0.1, 0.76], dtype=torch.float64), geometry)[0]
+    written = (truth + 0.5).floor()
+    written[1, 0] = min(written[1, 0] + 10, IMAGE_SIZE - 1)  # the front view points at another target
+    text = prompts.objects_answer({"blue target": written.long().tolist()})
+    spread = torch.ones(3, 2)
+    spread[1, 0] = 10.0  # and says it is unsure along that axis
+    conv = prompts.Conversation("objects", prompts.objects_prompt(["blue target"]), text,
+                                target={"objects": {"blue target": truth}})
+    tally = Tally()
+    score_answer(tally, conv, Answer(text, text, 0, spreads=(spread,)), PlannerConfig(image_size=IMAGE_SIZE), geometry, {})
+    metrics = tally.summary()
+    assert metrics["object_cm_median"] < 0.2 * metrics["object_cm_views_mean_median"]
+    assert metrics["object_cm/blue target"] == metrics["object_cm"]
 
 
 class Kill(Exception):

@@ -56,7 +56,7 @@ def main() -> None:
     planner = Planner.from_pretrained(args.run, device="cpu")
     job = build_job(args.data, dataclasses.replace(planner.config, val_samples=args.samples), args.val)
     model, head = planner.model, planner.model.head
-    readouts = {"3x3 (the head's)": lambda lg, h, w: head.readout(PointScores(lg), h, w),
+    readouts = {"3x3 (the head's)": lambda lg, h, w: head.readout(PointScores(lg), h, w).pixels,
                 "3x3, temperature 0.5": lambda lg, h, w: windowed(head, lg, h, w, 1, 0.5),
                 "3x3, temperature 2": lambda lg, h, w: windowed(head, lg, h, w, 1, 2.0),
                 "5x5": lambda lg, h, w: windowed(head, lg, h, w, 2),
