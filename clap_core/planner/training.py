@@ -289,11 +289,11 @@ def score_answer(tally: Tally, conv: prompts.Conversation, answer: Answer, cfg: 
     spreads = answer.spread_by_key()
     for name, truth in conv.target["objects"].items():
         if name in objects:
-            truth = torch.as_tensor(truth, dtype=torch.float64)
+            point = point_from_pixels(torch.as_tensor(truth, dtype=torch.float64), geometry)
             px = _pixel_error(objects[name], truth)
-            cm = _cm(objects[name], truth, geometry, spreads.get(name))
+            cm = _cm(objects[name], point, geometry, spreads.get(name))
             for key, value in (("object_px", px), ("object_cm", cm), (f"object_cm/{name}", cm),
-                               ("object_cm_views_mean", _cm(objects[name], truth, geometry))):
+                               ("object_cm_views_mean", _cm(objects[name], point, geometry))):
                 tally.add(key, value)
     if conv.kind != "step":
         return
@@ -302,31 +302,25 @@ def score_answer(tally: Tally, conv: prompts.Conversation, answer: Answer, cfg: 
     tally.add("step_exact_match", right)
     truth, truth_px = conv.target["keypoint"].double(), conv.target["keypoint_pixels"]
     px = _pixel_error(parsed.keypoint_pixels, truth_px)
-    cm = _cm_to(parsed.keypoint_pixels, truth, geometry, spreads.get("keypoint"))
+    cm = _cm(parsed.keypoint_pixels, truth, geometry, spreads.get("keypoint"))
     tally.add("keypoint_px", px)
     tally.add("keypoint_cm", cm)
-    tally.add("keypoint_cm_views_mean", _cm_to(parsed.keypoint_pixels, truth, geometry))
+    tally.add("keypoint_cm_views_mean", _cm(parsed.keypoint_pixels, truth, geometry))
     if right:
         tally.add("keypoint_cm_step_right", cm)
     if answer.generated != answer.text:
         written = prompts.parse_round2(answer.generated, cfg.image_size, cfg.prompt_options).keypoint_pixels
-        tally.add("keypoint_text_cm", _cm_to(written, truth, geometry))
+        tally.add("keypoint_text_cm", _cm(written, truth, geometry))
     for name, step in (("baseline_keypoint", conv.target["step"]), ("baseline_keypoint_model_step", parsed.step)):
         guess = torch.as_tensor(baseline.get(step, everywhere))
         tally.add(f"{name}_cm", 100 * float(torch.linalg.norm(guess - truth)))
         tally.add(f"{name}_px", _pixel_error(project(guess, geometry)[0], truth_px))
 
 
-def _cm_to(pixels, point: torch.Tensor, geometry: ViewGeometry, spread=None) -> float:
+def _cm(pixels, point: torch.Tensor, geometry: ViewGeometry, spread=None) -> float:
     """3D distance in cm between the point (3, 2) pixels give through the views (weighed by `spread`) and `point`."""
     return 100 * float(torch.linalg.norm(point_from_pixels(torch.as_tensor(pixels, dtype=torch.float64), geometry,
                                                            spread=spread) - point))
-
-
-def _cm(pixels, truth_pixels, geometry: ViewGeometry, spread=None) -> float:
-    """3D distance in cm between the points two (3, 2) pixel sets give through the views (the first's views
-    weighed by `spread`)."""
-    return _cm_to(pixels, point_from_pixels(truth_pixels, geometry), geometry, spread)
 
 
 def _pixel_error(predicted, truth) -> float:

@@ -73,7 +73,7 @@ def main() -> None:
             add(f"keypoint: {conv.target['step']}", parsed.keypoint_pixels, conv.target["keypoint_pixels"],
                 spreads["keypoint"])
 
-    seen = [(a, i) for a in range(3) for i, v in enumerate(names) if np.isfinite(_sees(geometry, v, AXES[a]))]
+    seen = [(a, i) for a in range(3) for i, v in enumerate(names) if _sees(geometry, v, AXES[a])]
     header = (["group", "n"] + [f"{v} px" for v in names] + [f"{v} spread px" for v in names]
               + [f"{AXES[a]} cm ({names[i]})" for a, i in seen] + [f"{a} cm mean" for a in AXES]
               + [f"{a} cm weighed" for a in AXES] + ["3D cm mean", "3D cm weighed"])
@@ -88,10 +88,10 @@ def main() -> None:
         print("\t".join(cells))
 
 
-def _sees(geometry, view: str, axis: str) -> float:
-    """1.0 if the view's image plane holds the world axis, NaN if it is the view's depth."""
-    axes = next(v for v in geometry.views if v.name == view).parsed()
-    return 1.0 if any(a == AXES.index(axis) for a, _ in axes[:2]) else float("nan")
+def _sees(geometry, view: str, axis: str) -> bool:
+    """Whether the view's image plane holds the world axis (not its depth)."""
+    u, v, _ = next(g for g in geometry.views if g.name == view).parsed()
+    return AXES.index(axis) in (u[0], v[0])
 
 
 if __name__ == "__main__":
