@@ -136,7 +136,8 @@ def collect(
     followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
     object_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes per variation instead of demonstrations"),
     library_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes of the object library "
-                                                            "(random objects in any palette colour, no task: the "
+                                                            "(random objects in the colours the training variations "
+                                                            "show them in, no task: the "
                                                             "planner's grounding corpus) instead"),
     ray: Optional[str] = typer.Option(None, help=RAY_HELP + "; the folder must be one every node mounts"),
     config: Optional[Path] = typer.Option(None, help="YAML file with CollectConfig fields; flags override it"),
@@ -336,6 +337,8 @@ def evaluate(
     for lvl, row in summary["levels"].items():
         table.add_row(f"[bold]{lvl} ({row['variations']} variations)[/]", lvl, f"[bold]{100 * row['mean']:.1f}[/]",
                       f"{100 * row['std']:.1f}")
+    if summary["average"] is not None:
+        table.add_row("[bold]average (mean of L1-L4)[/]", "all", f"[bold]{100 * summary['average']:.1f}[/]", "")
     console.print(table)
     console.print(f"results: {escape(str(out / 'results.jsonl'))}, summary: {escape(str(out / SUMMARY))}, "
                   f"plot: {escape(str(out / PLOT))}", soft_wrap=True)

@@ -2,7 +2,7 @@
 # CLAP end to end on 2 CPU cores (bench/results/cpu_recipe/2026-12-22-one-sitting/: 70 minutes in one sitting
 # with EVAL_EPISODES=5 on an idle 2-core AMD EPYC machine, about 90 at the default 10, whose evaluations cost 38
 # more core-minutes; slower cores take longer): collect a small training set of three tasks (8 training
-# variations) with 200 object-position scenes per variation and 600 scenes of the object library in every palette colour (what grounds the planner's
+# variations) with 200 object-position scenes per variation and 600 scenes of the object library in the training variations' pairings (what grounds the planner's
 # pointer; LIBRARY_SCENES=0 leaves them out), fine-tune the tiny planner, train the tiny actor and the RVT-2
 # baseline on the same data, then score CLAP, CLAP with the expert's keypoints (--planner oracle: the actor
 # alone), the expert's actions at the planner's keypoints (--actor oracle: the planner alone) and RVT-2 on those
@@ -16,7 +16,7 @@ set -euo pipefail
 OUT=${OUT:-runs/cpu-recipe}
 EPISODES=${EPISODES:-10}          # demonstrations per training variation (GemBench's paper setting: 20 or 100)
 OBJECT_SCENES=${OBJECT_SCENES:-200}  # per variation, from seed 1000 on: no scene of a test seed (200, 300)
-LIBRARY_SCENES=${LIBRARY_SCENES:-600}  # the object library's scenes (every palette colour), from seed 5000 on: the pointer's grounding corpus
+LIBRARY_SCENES=${LIBRARY_SCENES:-600}  # the object library's scenes (training pairings only), from seed 5000 on: the pointer's grounding corpus
 IMAGE=${IMAGE:-128}               # camera resolution: 128 px halves rendering against 256 px
 WORKERS=${WORKERS:-2}
 # what the measured run used; the three trainings share the 2 cores for about an hour (planner 39 min,

@@ -8,8 +8,9 @@ in every sample, so that a reader knows whether a test task's plan was seen in t
 `recolour` redraws the colours a round-1 conversation names (the planner's `plan_recolour`): a pretrained
 language model copies a colour it reads into the plan it writes, whatever the colour; a from-scratch one
 learns which colours go with which task's plan unless it is shown otherwise. The colours drawn for a task
-leave out every colour a test variation of that task names (`held_out_colours`), so no test variation's
-instruction or plan is ever written.
+are colours some training variation's scene shows (training_objects.training_colours: never pink) less every
+colour a test variation of that task names (`held_out_colours`), so no test variation's instruction or plan
+is ever written.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import torch
 
 from ..tasks.instruction_words import PALETTE
 from ..tasks.registry import is_implemented, level_variations, make_task
+from ..tasks.training_objects import training_colours
 
 # Rewrites of a step's opening words: the first pattern that matches is used; each option list starts
 # with the original wording. Motions without an object ("move above ...") and with one ("move the cup ...")
@@ -86,14 +88,21 @@ def held_out_colours(task: str) -> frozenset[str]:
     return frozenset(colours)
 
 
+@cache
+def recolour_choices(task: str) -> tuple[str, ...]:
+    """The colours `recolour` may draw for `task` (a task name)."""
+    seen = training_colours()
+    return tuple(c for c in PALETTE if c in seen and c not in held_out_colours(task))
+
+
 def recolour(texts: list[str], task: str, rng: np.random.Generator) -> list[str]:
     """`texts` (an instruction first, then what is written from it) with each palette colour the first one
-    names replaced, the same way in all of them, by a colour drawn from the palette less `task`'s held-out
-    colours and less every colour the texts already name (so two colours never merge into one). Texts whose
+    names replaced, the same way in all of them, by a colour drawn from `recolour_choices(task)` less every
+    colour the texts already name (so two colours never merge into one). Texts whose
     instruction names no colour come back unchanged."""
     named = list(dict.fromkeys(COLOUR_WORD.findall(texts[0])))
     present = {c for text in texts for c in COLOUR_WORD.findall(text)}
-    choices = [c for c in PALETTE if c not in held_out_colours(task) and c not in present]
+    choices = [c for c in recolour_choices(task) if c not in present]
     if not named or len(choices) < len(named):
         return list(texts)
     drawn = dict(zip(named, rng.choice(choices, size=len(named), replace=False).tolist()))

@@ -1,6 +1,7 @@
 """Scores from results.jsonl as BENCHMARK.md defines them: a variation's score is the mean over test
 seeds of its success rate; a level's score is the unweighted mean over its variations; the standard
-deviation is over seeds (of the variation's rate, and of the level's per-seed mean).
+deviation is over seeds (of the variation's rate, and of the level's per-seed mean). The average is the
+paper's: the mean of the four level means (L1-L4), written only when all four levels were run.
 
 A results folder resumed with other --tasks or --seeds keeps every line it has, but a summary covers the
 units of the command that asks for it, each once: what the printed table says is what the command ran."""
@@ -16,6 +17,7 @@ from ..files import write_json_atomic, writing
 from .protocol import read_results
 
 SUMMARY, PLOT = "summary.json", "success.png"
+GEMBENCH_LEVELS = ("train", "l2", "l3", "l4")
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -36,7 +38,9 @@ def summarise(rows: list[dict]) -> dict:
         per_seed = [np.mean([by_variation[v][s] for v in members if s in by_variation[v]]) for s in seeds]
         per_level[level] = {"mean": float(np.mean([variations[v]["mean"] for v in members])),
                             "std": float(np.std(per_seed)), "variations": len(members)}
-    return {"variations": variations, "levels": per_level,
+    complete = all(level in per_level for level in GEMBENCH_LEVELS)
+    average = float(np.mean([per_level[level]["mean"] for level in GEMBENCH_LEVELS])) if complete else None
+    return {"variations": variations, "levels": per_level, "average": average,
             "episodes": int(sum(r["episodes"] for r in rows)), "successes": int(sum(r["successes"] for r in rows))}
 
 

@@ -55,8 +55,8 @@ class PlannerConfig:
     object_library: bool = True
     object_library_weight: float = 1.0  # its passes per epoch, as the other sources' weights
     # which tokens of the library's answers the language model learns to write (TEXT_LOSSES): "all"; "names", the
-    # object names and not their digits (asked to find an "olive cup", it writes "olive cup": every palette colour
-    # becomes a word it can write, as a pretrained VLM's language would give); "none", the pointer only (the names
+    # object names and not their digits (asked to find a "teal cup", it writes "teal cup": every colour the
+    # training scenes show becomes a word it can write, as a pretrained VLM's language would give); "none", the pointer only (the names
     # still form its queries). true / false, as older run folders hold, read as "all" / "none".
     object_library_text_loss: str = "all"
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one

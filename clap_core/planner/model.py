@@ -59,18 +59,22 @@ VISION_MODES = ("lora", "full", "frozen")
 
 
 def tiny_corpus() -> list[str]:
-    """The text the tiny tokenizer learns its merges from: every implemented variation's instructions and
-    plan steps (all levels: the real model's tokenizer knows every English word too), the prompts' words,
-    JSON punctuation and the digits."""
-    from ..tasks.registry import all_variations, is_implemented, make_task
+    """The text the tiny tokenizer learns its merges from, training-level text only (the clean protocol): the 31
+    training variations' instructions and plan steps, the object library's names, the prompts' words, JSON
+    punctuation and the digits. A test level's new words reach the model through the byte-level fallback."""
+    from ..tasks.object_library import corpus_names
+    from ..tasks.training_objects import training_texts
     from .prompts import prompt_vocabulary
 
-    lines = prompt_vocabulary()
-    for variation in all_variations():
-        if is_implemented(variation):
-            task = make_task(variation)
-            lines += task.instructions() + list(task.plan().steps)
-    return lines + ['{"":[[0,1],[2,3]],"":""}', "0123456789"]
+    return [*prompt_vocabulary(), *training_texts(), *corpus_names(), '{"":[[0,1],[2,3]],"":""}', "0123456789"]
+
+
+def tokenizer_sources() -> dict:
+    """What `tiny_corpus` reads, as every tiny planner's run folder records it."""
+    from ..tasks.levels import TRAIN
+    from ..tasks.object_library import corpus_names
+
+    return {"variations": list(TRAIN), "object_library_names": corpus_names(), "prompt_words": True}
 
 
 # the tiny tokenizer's spaces: merged into the word after them (byte-level BPE's way: ' olive' and 'olive', as in

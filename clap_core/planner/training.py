@@ -19,14 +19,15 @@ import numpy as np
 import torch
 
 from ..data.dataset import Dataset
-from ..data.language_plans import LanguagePlanDataset, held_out_colours
+from ..data.language_plans import LanguagePlanDataset, recolour_choices
 from ..data.object_positions import ObjectPositionDataset
 from ..data.split import split_episode_files
 from ..data.trajectories import TrajectoryConfig, TrajectoryDataset
 from ..errors import UsageError
 from ..geometry import AugmentConfig, ViewGeometry, point_from_pixels, project
-from ..tasks.instruction_words import PALETTE
+from ..tasks.levels import TRAIN
 from ..tasks.object_library import LIBRARY_ID
+from ..tasks.training_objects import as_table, held_out_pairs, pairs_of
 from ..tasks.registry import level_variations
 from ..config import config_dict
 from ..provenance import recorded_path
@@ -36,7 +37,7 @@ from .encoding import Encoder
 from .mixture import (LanguagePlanConversations, Mixture, ObjectConversations, StepConversations,
                       TrajectoryPlanConversations)
 from .model import (TINY, add_lora, answer_loss, answer_only, build_tiny, load_planner, load_pretrained,
-                    load_processor, save_planner, tiny_processor)
+                    load_processor, save_planner, tiny_processor, tokenizer_sources)
 from .decoding import Answer, Decoder
 from .prompts import PlannerOutputError
 
@@ -75,9 +76,12 @@ class PlannerJob:
     def config_dict(self) -> dict:
         planner = config_dict(self.config)
         del planner["optim"]  # the loop records it beside the job
-        return {"planner": planner, "data_dir": recorded_path(self.data_dir),
-                "val_data_dir": recorded_path(self.val_data_dir),
-                "grounding_vocabulary": self.grounding_vocabulary()}
+        recorded = {"planner": planner, "data_dir": recorded_path(self.data_dir),
+                    "val_data_dir": recorded_path(self.val_data_dir),
+                    "grounding_vocabulary": self.grounding_vocabulary()}
+        if self.config.model == TINY:
+            recorded["tokenizer_sources"] = tokenizer_sources()
+        return recorded
 
     def grounding_vocabulary(self) -> dict:
         """What the planner was shown with pixels to ground: the variations of its training episodes and
@@ -93,12 +97,18 @@ class PlannerJob:
                       for scene in sources[name][0].scenes.scenes):
             variations.add(f"{scene.task}+{scene.variation}")
             names |= set(scene.objects)
-        vocabulary: dict = {"variations": sorted(variations), "objects": sorted(names)}
+        library = {name for scene in sources["object_library"][0].scenes.scenes for name in scene.objects} \
+            if "object_library" in sources else set()
+        vocabulary: dict = {"variations": sorted(variations), "objects": sorted(names),
+                            "object_library_pairs": as_table(pairs_of(library)),
+                            # the clean protocol's check, recorded: both empty for a GemBench figure
+                            "test_level_variations": sorted(variations - set(TRAIN) - {LIBRARY_ID}),
+                            "held_out_pairs_shown": as_table(pairs_of(names) & held_out_pairs())}
         if self.config.plan_recolour > 0:
             planned = set(episodes) if "trajectory_plans" in sources else set()
             if "language_plans" in sources:
                 planned |= {s.variation for s in sources["language_plans"][0].plans.samples}
-            vocabulary["plan_colours"] = {task: [c for c in PALETTE if c not in held_out_colours(task)]
+            vocabulary["plan_colours"] = {task: list(recolour_choices(task))
                                           for task in sorted({v.rsplit("+", 1)[0] for v in planned})}
         return vocabulary
 

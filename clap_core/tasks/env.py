@@ -69,6 +69,12 @@ class TaskEnv:
                 return
         raise SceneError(f"{self.task.id} scene {seed}: the expert solved none of {SCENE_TRIES} placements")
 
+    def build_scene(self, seed: int) -> None:
+        """The placement `reset(seed)` draws first, built without the expert's check: what a seed's scene
+        holds, at a fraction of a reset's cost (clap_core.tasks.training_objects reads its objects' names)."""
+        self.seed = seed
+        self._build(np.random.default_rng(seed))
+
     def _build(self, rng: np.random.Generator) -> None:
         self.world.step_callbacks.clear()
         self.world.reset()

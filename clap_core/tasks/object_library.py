@@ -1,11 +1,12 @@
-"""The grounding corpus's scenes: the benchmark's colourable objects (cups, blocks, buttons, flat targets) in any
-colour of the palette, named as the tasks name them, placed at random - and nothing else.
+"""The grounding corpus's scenes: the benchmark's colourable objects (cups, blocks, buttons, flat targets),
+named as the tasks name them, placed at random - and nothing else.
 
 A pretrained VLM knows every colour and common object from the web; the tiny planner trained from scratch
-knows only what it was shown. These scenes stand in for that pretraining: they carry no task, plan or
-demonstration, so no scene of a test variation is ever shown, while every colour a test variation names
-(the L2 colours included) appears on every kind of object. Not a GemBench task: it is not registered, has
-no expert and never succeeds; `clap collect --library-scenes N` records its object-position scenes.
+knows only what it was shown. These scenes stand in for that pretraining under the clean protocol: an object
+of a kind comes only in a colour some training variation's scene shows it in (`CORPUS`, from
+training_objects.TRAINING_PAIRS), so the pairings L2 holds out ("olive cup") never appear, while the colours
+they carry over from other objects do. Not a GemBench task: it is not registered, has no expert and never
+succeeds; `clap collect --library-scenes N` records its object-position scenes.
 """
 
 from __future__ import annotations
@@ -19,8 +20,9 @@ from ..sim.assets.objects import block_urdf, button_urdf, flat_target_urdf
 from ..sim.transforms import quat_from_yaw
 from ..sim.world import TABLE_HEIGHT
 from .base import LanguagePlan, Task
-from .colors import COLORS, EXTRA_COLORS, rgba
+from .colors import rgba
 from .scene import sample_positions
+from .training_objects import TRAINING_PAIRS
 
 LIBRARY_ID = "object_library+0"
 CUP = CupGeometry()
@@ -33,8 +35,14 @@ KINDS = {
     "button": (0.05, "button with the {} base"),
     "target": (TARGET * 0.72, "{} target"),
 }
-COLOURS = (*COLORS, *EXTRA_COLORS)
+# kind -> the colours the training variations' scenes show it in: the only pairs the corpus holds
+CORPUS = {kind: TRAINING_PAIRS[template] for kind, (_, template) in KINDS.items()}
 OBJECTS_PER_SCENE = (2, 5)  # inclusive range
+
+
+def corpus_names() -> list[str]:
+    """Every name the corpus's scenes can give an object."""
+    return [KINDS[kind][1].format(colour) for kind, colours in CORPUS.items() for colour in colours]
 
 
 class ObjectLibrary(Task):
@@ -50,7 +58,10 @@ class ObjectLibrary(Task):
     def build(self, env, rng):
         count = int(rng.integers(OBJECTS_PER_SCENE[0], OBJECTS_PER_SCENE[1] + 1))
         kinds = rng.choice(list(KINDS), size=count)
-        colours = rng.choice(COLOURS, size=count, replace=False)  # distinct colours: every name is unique
+        colours: list[str] = []
+        for kind in kinds:  # distinct colours: every name is unique
+            options = [c for c in CORPUS[kind] if c not in colours]
+            colours.append(options[int(rng.integers(len(options)))])
         spots = sample_positions(rng, [KINDS[k][0] for k in kinds], margin=0.01)
         for i, (kind, colour, spot) in enumerate(zip(kinds, colours, spots)):
             quat = tuple(quat_from_yaw(rng.uniform(-np.pi, np.pi)))

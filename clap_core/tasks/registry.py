@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 _TASKS: dict[str, type[Task]] = {}
 _loaded = False
 # Modules of this package that hold the task API and its machinery, not task families.
-_INFRASTRUCTURE = {"base", "colors", "env", "gym_env", "levels", "registry", "scene", "skills"}
+_INFRASTRUCTURE = {"base", "colors", "env", "gym_env", "levels", "registry", "scene", "skills",
+                  "training_objects"}
 
 
 def register(cls: type[Task]) -> type[Task]:

@@ -65,19 +65,18 @@ def test_object_position_samples_point_at_the_objects(tmp_path):
             assert red[0] > 0.6 and red[1] < 0.3 and red[2] < 0.3
 
 
-def test_library_scenes_name_every_object_in_any_palette_colour_and_show_no_task(tmp_path):
-    from clap_core.tasks.colors import COLORS, EXTRA_COLORS
-    from clap_core.tasks.object_library import KINDS, LIBRARY_ID
+def test_library_scenes_name_objects_in_training_pairings_only_and_show_no_task(tmp_path):
+    from clap_core.tasks.object_library import LIBRARY_ID
+    from clap_core.tasks.training_objects import held_out_pairs, pairs_of, training_pairs
 
     config = CollectConfig(library_scenes=3, seed=1000, image_size=32)
     total, outcomes = collect(tmp_path, config)
     assert total == 3 and all(o.success for o in outcomes)
     scenes = list(Dataset(tmp_path).object_scenes())
     assert {s.id for s in scenes} == {LIBRARY_ID} and all(2 <= len(s.objects) <= 5 for s in scenes)
-    patterns = [pattern for _, pattern in KINDS.values()]
-    colours = (*COLORS, *EXTRA_COLORS)
-    for scene in scenes:  # every name is a colour on one of the library's objects, as the tasks call them
-        assert all(any(name == p.format(c) for p in patterns for c in colours) for name in scene.objects)
+    for scene in scenes:  # every name is a colour on an object as the training variations show it, never "olive cup"
+        pairs = pairs_of(scene.objects)
+        assert len(pairs) == len(scene.objects) and pairs <= training_pairs() and not pairs & held_out_pairs()
         assert all(0.7 < z < 0.9 for _, _, z in scene.objects.values())  # standing on the table
     assert collect(tmp_path, config)[0] == 0
 

@@ -68,6 +68,15 @@ def test_level_scores_are_means_over_variations_with_std_over_seeds():
     assert summary["variations"]["a+0"]["mean"] == 0.75 and summary["variations"]["a+0"]["std"] == 0.25
     assert summary["levels"]["train"]["mean"] == 0.5
     assert summary["levels"]["train"]["std"] == 0.0  # both seeds average 0.5
+    assert summary["average"] is None  # L2-L4 were not run
+
+
+def test_the_average_is_the_mean_of_the_four_level_means_not_of_the_variations():
+    rows = [{"variation_id": v, "level": level, "seed": 200, "rate": r, "episodes": 10, "successes": int(10 * r)}
+            for v, level, r in [("a+0", "train", 1.0), ("b+0", "train", 1.0), ("c+0", "train", 1.0),
+                                ("d+0", "l2", 0.4), ("e+0", "l3", 0.2), ("f+0", "l4", 0.0)]]
+    summary = summarise(rows)
+    assert summary["average"] == pytest.approx((1.0 + 0.4 + 0.2 + 0.0) / 4)  # over variations it would be 0.6
 
 
 def test_cli_evaluate_writes_results_summary_plot_and_videos(tmp_path):

@@ -6,6 +6,7 @@ from typer.testing import CliRunner
 
 from clap_cli.main import app
 from clap_core.planner import Planner
+from clap_core.tasks.levels import TRAIN
 
 from .conftest import IMAGE_SIZE
 
@@ -23,6 +24,7 @@ def test_one_training_step_through_the_cli(data_dir, tmp_path):
     vocabulary = saved["job"]["grounding_vocabulary"]
     assert vocabulary["variations"] == ["open_drawer+0", "push_button+0"]
     assert "button with the maroon base" in vocabulary["objects"]
+    assert saved["job"]["tokenizer_sources"]["variations"] == list(TRAIN)  # training-level text only
     assert {"config.json", "model.safetensors", "tokenizer.json"} <= {p.name for p in (run / "model").iterdir()}
     assert Planner.from_pretrained(run, device="cpu").config.image_size == IMAGE_SIZE
 

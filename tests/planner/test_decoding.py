@@ -88,10 +88,10 @@ def test_a_step_answers_forced_opening_rides_on_the_prefill_and_its_forced_close
 
 def test_a_name_begun_without_the_prompts_space_is_drafted_from_the_prompts_words(untrained):
     decoder, tokenizer = untrained.decoder, untrained.encoder.tokenizer
-    text = '{"objects":{"b'
+    text = '{"objects":{"j'
     answer = tokenizer(text, add_special_tokens=False)["input_ids"]
-    draft = decoder._word_draft(answer, text, "push the button with the red base, then stop")
-    assert tokenizer.decode(answer + draft).startswith('{"objects":{"button with the red')
+    draft = decoder._word_draft(answer, text, "close the jar with the red lid, then stop")
+    assert tokenizer.decode(answer + draft).startswith('{"objects":{"jar with the')
     assert decoder._word_draft(answer, text, "open the drawer") == []  # no word of the prompt starts so
 
 

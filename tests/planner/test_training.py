@@ -212,6 +212,12 @@ def test_the_object_library_joins_the_object_positions_and_the_recorded_vocabula
     assert LIBRARY_ID in vocabulary["variations"] and LIBRARY_ID not in without.grounding_vocabulary()["variations"]
     library_names = {n for s in with_library.train_dataset().sources["object_library"][0].scenes.scenes for n in s.objects}
     assert library_names and library_names <= set(vocabulary["objects"])
+    # the run records the corpus's pairs and that no test level is in its data
+    from clap_core.tasks.training_objects import training_pairs
+
+    recorded = {(t, c) for t, colours in vocabulary["object_library_pairs"].items() for c in colours}
+    assert recorded and recorded <= training_pairs()
+    assert vocabulary["test_level_variations"] == [] and vocabulary["held_out_pairs_shown"] == {}
     # pointer only: the library's answers carry no label, yet their names still query the pointer, and a batch of
     # them alone has a finite loss that reaches the pointer head
     pointer_only = build_job(data, dataclasses.replace(config, pointer_head=True, object_library_text_loss="none",
