@@ -294,7 +294,8 @@ def evaluate(
     device: Optional[str] = typer.Option(None, help="where the policy's models run: cpu (default) | cuda"),
     decoding: Optional[str] = typer.Option(None, help=DECODING_HELP + " (default grammar)"),
     seeds: Optional[str] = typer.Option(None, help="test seeds, distinct, >= 0, comma separated (default 200,300,400,500,600)"),
-    episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20)"),
+    episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20); more than a "
+                                                       "finished --out holds extend it, as do new seeds"),
     max_steps: Optional[int] = typer.Option(None, help="keyframe actions per episode at most (default 25)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
     ray: Optional[str] = typer.Option(None, help=RAY_HELP + "; one task per (seed, variation)"),
@@ -304,7 +305,8 @@ def evaluate(
     videos: Optional[int] = typer.Option(None, help="keep mp4s of the first K episodes per variation"),
     image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default: its training "
                                                          "data's, 256 for the expert; another size is refused)"),
-    out: Optional[Path] = typer.Option(None, help="results folder (default runs/eval/POLICY-LEVEL); resumed if it exists"),
+    out: Optional[Path] = typer.Option(None, help="results folder (default runs/eval/POLICY-LEVEL); resumed, or extended to more "
+                                                    "episodes or seeds, if it exists"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvalConfig fields; flags override it"),
 ):
     """Score a policy with GemBench's protocol; results resume after an interruption."""

@@ -65,8 +65,12 @@ timed train-rvt2 train "$OUT/rvt2" clap train-actor "$OUT/data" --val-data "$OUT
 wait $planner; wait $actor; wait $rvt2
 (cd "$OUT" && find planner/model actor/model rvt2/model -type f ! -name '*.tmp*' | sort | xargs sha256sum > checkpoints.sha256)
 
-# CLAP and RVT-2 first (the headline), then the two oracles that say which half fails
-timed eval-clap evaluate clap "$EVAL_EPISODES" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
-timed eval-rvt2 evaluate rvt2 "$EVAL_EPISODES" --policy rvt2 --checkpoint "$OUT/rvt2"
+# five episodes of each policy first, so that a stop leaves all four measured, then CLAP and RVT-2 extended to
+# EVAL_EPISODES (an evaluation folder grows: episodes 5.. of each unit run, 0-4 are kept)
+FIRST=$(( EVAL_EPISODES < ORACLE_EPISODES ? EVAL_EPISODES : ORACLE_EPISODES ))
+timed eval-clap evaluate clap "$FIRST" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
+timed eval-rvt2 evaluate rvt2 "$FIRST" --policy rvt2 --checkpoint "$OUT/rvt2"
 timed eval-planner-oracle evaluate planner-oracle "$ORACLE_EPISODES" --policy clap --planner oracle --actor "$OUT/actor"
 timed eval-actor-oracle evaluate actor-oracle "$ORACLE_EPISODES" --policy clap --planner "$OUT/planner" --actor oracle
+timed eval-clap-more evaluate clap "$EVAL_EPISODES" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
+timed eval-rvt2-more evaluate rvt2 "$EVAL_EPISODES" --policy rvt2 --checkpoint "$OUT/rvt2"

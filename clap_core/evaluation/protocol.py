@@ -3,7 +3,10 @@
 interrupted evaluation resumes where it stopped.
 
 Episode i of test seed s starts from scene seed `s * 1000 + i`: deterministic, and far from the
-training seeds (0, 1, 2, ... for `clap collect`).
+training seeds (0, 1, 2, ... for `clap collect`). So a finished folder extends: more seeds add their units,
+more episodes run episodes n.. of each unit and append the unit's line again with all of them (the summary
+reads each unit's line with the most episodes, the first of those); fewer episodes than the folder holds are
+refused.
 
 The evaluation holds its results folder's lock (clap_core.folder_lock) while it writes, cuts a torn last
 line of results.jsonl before appending (the unit runs again) and writes config.json once the policy has
@@ -44,8 +47,9 @@ SERVED = "model_servers.jsonl"  # a line per session run with model servers: wha
 # Ray tasks of a policy on CUDA without model servers share a GPU four ways, each with its own copy of the models
 # (as `--workers 4 --device cuda` does on one machine)
 RAY_GPU_SHARE = 0.25
-# settings that must match for a results folder to be resumed: the same policy, checkpoints and protocol
-SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "episodes", "max_steps", "image_size")
+# settings that must match for a results folder to be resumed or extended: the same policy, checkpoints and
+# protocol (episodes and seeds may grow)
+SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "max_steps", "image_size")
 
 
 @dataclass(frozen=True)
@@ -104,6 +108,19 @@ def scene_seed(seed: int, episode: int) -> int:
 
 def read_results(out_dir: Path) -> list[dict]:
     return read_jsonl(Path(out_dir) / RESULTS)  # a partial last line (interrupted append): the unit runs again
+
+
+def select_units(rows: list[dict], units: list[tuple[str, int]] | None) -> list[dict]:
+    """One line of each (variation, seed) unit in `units` (all units when None), in the order units first
+    appear: the one with the most episodes (a folder extended to more episodes appends the unit again), the
+    first of those."""
+    wanted = None if units is None else set(units)
+    chosen: dict[tuple[str, int], dict] = {}
+    for row in rows:
+        unit = (row["variation_id"], row["seed"])
+        if (wanted is None or unit in wanted) and (unit not in chosen or row["episodes"] > chosen[unit]["episodes"]):
+            chosen[unit] = row
+    return list(chosen.values())
 
 
 def units_of(config: EvalConfig) -> list[tuple[str, int]]:
@@ -229,18 +246,21 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
         previous = read_saved_config(out_dir)
         if previous is not None and {k: previous.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:
             raise UsageError(f"{out_dir} holds an evaluation with other settings ({out_dir / CONFIG}); use another --out")
+        if previous is not None and previous.get("episodes", 0) > config.episodes:
+            raise UsageError(f"{out_dir} holds {previous['episodes']} episodes per variation and seed; ask for at "
+                             f"least as many (more extend it), or use another --out")
         cut = repair_jsonl(out_dir / RESULTS)
         if cut and report is not None:
             report(f"{out_dir / RESULTS}: {cut}; its unit runs again")
-        done = {(r["variation_id"], r["seed"]) for r in read_results(out_dir)}
+        held = {(r["variation_id"], r["seed"]): r for r in select_units(read_results(out_dir), None)}
     except BaseException:
         lock.release()
         raise
-    units = [unit for unit in units_of(config) if unit not in done]
+    start = {unit: held[unit]["episodes"] if unit in held else 0 for unit in units_of(config)}
     first_seed = min(config.seeds)
     jobs = [EpisodeJob(v, s, i, str(out_dir / "videos" / v / f"seed{s}_episode{i:02d}.mp4")
                        if s == first_seed and i < config.videos else None)
-            for v, s in units for i in range(config.episodes)]
+            for (v, s), first in start.items() for i in range(first, config.episodes)]
 
     def run():
         pending: dict[tuple[str, int], list[EpisodeResult]] = {}
@@ -260,8 +280,10 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
                 unit = pending.setdefault((job.variation, job.seed), [])
                 unit.append(result)
                 row = None
-                if len(unit) == config.episodes:
-                    row = unit_row(job.variation, job.seed, sorted(unit, key=lambda r: r.seed))
+                if start[(job.variation, job.seed)] + len(unit) == config.episodes:
+                    earlier = held.get((job.variation, job.seed), {}).get("episode_records", [])
+                    row = unit_row(job.variation, job.seed,
+                                   earlier + [episode_record(e) for e in sorted(unit, key=lambda r: r.seed)])
                     append_jsonl(out_dir / RESULTS, row)
                     del pending[(job.variation, job.seed)]
                 yield result, row
@@ -277,16 +299,18 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
     return len(jobs), run()
 
 
-def unit_row(variation: str, seed: int, episodes: list[EpisodeResult]) -> dict:
+def episode_record(e: EpisodeResult) -> dict:
+    return {"scene_seed": e.seed, "steps": e.steps, "success": e.success, "reason": e.reason,
+            "wall_time_s": round(e.wall_time_s, 3), **({"policy_stats": e.policy_stats} if e.policy_stats else {})}
+
+
+def unit_row(variation: str, seed: int, records: list[dict]) -> dict:
+    """One (seed, variation)'s results line from its episodes' records, in episode order."""
     task, _, var = variation.partition("+")
-    successes = sum(e.success for e in episodes)
+    successes = sum(r["success"] for r in records)
     return {
         "task": task, "variation": int(var), "variation_id": variation, "level": level_of(variation), "seed": seed,
-        "episodes": len(episodes), "successes": successes, "rate": successes / len(episodes),
-        "episode_records": [
-            {"scene_seed": e.seed, "steps": e.steps, "success": e.success, "reason": e.reason,
-             "wall_time_s": round(e.wall_time_s, 3), **({"policy_stats": e.policy_stats} if e.policy_stats else {})}
-            for e in episodes
-        ],
+        "episodes": len(records), "successes": successes, "rate": successes / len(records),
+        "episode_records": records,
     }
 

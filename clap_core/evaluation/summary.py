@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..files import write_json_atomic, writing
-from .protocol import read_results
+from .protocol import read_results, select_units
 
 SUMMARY, PLOT = "summary.json", "success.png"
 GEMBENCH_LEVELS = ("train", "l2", "l3", "l4")
@@ -42,18 +42,6 @@ def summarise(rows: list[dict]) -> dict:
     average = float(np.mean([per_level[level]["mean"] for level in GEMBENCH_LEVELS])) if complete else None
     return {"variations": variations, "levels": per_level, "average": average,
             "episodes": int(sum(r["episodes"] for r in rows)), "successes": int(sum(r["successes"] for r in rows))}
-
-
-def select_units(rows: list[dict], units: list[tuple[str, int]] | None) -> list[dict]:
-    """The first line of each (variation, seed) unit in `units` (all units when None), in results order."""
-    wanted = None if units is None else set(units)
-    seen, chosen = set(), []
-    for row in rows:
-        unit = (row["variation_id"], row["seed"])
-        if unit not in seen and (wanted is None or unit in wanted):
-            seen.add(unit)
-            chosen.append(row)
-    return chosen
 
 
 def write_summary(out_dir: Path, units: list[tuple[str, int]] | None = None) -> dict:

@@ -58,7 +58,24 @@ def test_interrupted_evaluation_resumes_to_the_same_summary(tmp_path):
 def test_other_settings_in_the_same_folder_are_refused(tmp_path):
     list(evaluate(tmp_path, EvalConfig(**SMALL))[1])
     with pytest.raises(ClapError, match="other settings"):
-        evaluate(tmp_path, EvalConfig(**(SMALL | {"episodes": 3})))
+        evaluate(tmp_path, EvalConfig(**(SMALL | {"max_steps": 3})))
+    with pytest.raises(ClapError, match="holds 2 episodes"):
+        evaluate(tmp_path, EvalConfig(**(SMALL | {"episodes": 1})))
+
+
+def test_a_finished_folder_extends_to_more_episodes_and_seeds_as_if_run_at_once(tmp_path):
+    grown, whole = tmp_path / "grown", tmp_path / "whole"
+    list(evaluate(whole, EvalConfig(**(SMALL | {"episodes": 3, "seeds": (200, 300, 400)})))[1])
+    list(evaluate(grown, EvalConfig(**(SMALL | {"episodes": 1})))[1])
+    remaining, results = evaluate(grown, EvalConfig(**(SMALL | {"episodes": 3})))
+    assert remaining == 8  # episodes 1 and 2 of the four units, not episode 0 again
+    assert sorted(r.seed for r, _ in results) == [200001, 200001, 200002, 200002, 300001, 300001, 300002, 300002]
+    remaining, results = evaluate(grown, EvalConfig(**(SMALL | {"episodes": 3, "seeds": (200, 300, 400)})))
+    assert remaining == 6  # seed 400's units only
+    list(results)
+    assert write_summary(grown) == write_summary(whole)
+    last = {(r["variation_id"], r["seed"]): r for r in read_results(grown)}
+    assert [e["scene_seed"] for e in last[("push_button+0", 200)]["episode_records"]] == [200000, 200001, 200002]
 
 
 def test_level_scores_are_means_over_variations_with_std_over_seeds():
