@@ -300,8 +300,11 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
 
 
 def episode_record(e: EpisodeResult) -> dict:
+    """An episode as its unit's line records it: what it did step by step (the step instructions the policy
+    acted on: where a long-horizon episode stopped) and why it ended."""
     return {"scene_seed": e.seed, "steps": e.steps, "success": e.success, "reason": e.reason,
-            "wall_time_s": round(e.wall_time_s, 3), **({"policy_stats": e.policy_stats} if e.policy_stats else {})}
+            "wall_time_s": round(e.wall_time_s, 3), "step_instructions": e.step_instructions,
+            **({"policy_stats": e.policy_stats} if e.policy_stats else {})}
 
 
 def unit_row(variation: str, seed: int, records: list[dict]) -> dict:

@@ -38,6 +38,10 @@ def test_expert_scores_full_marks_with_seeded_scenes(tmp_path):
     assert sorted({r.seed for r in outcomes}) == [200000, 200001, 300000, 300001]
     rows = read_results(tmp_path)
     assert len(rows) == 4 and all(row["rate"] == 1.0 and len(row["episode_records"]) == 2 for row in rows)
+    # each episode records the steps it acted on: the expert's, in the plan's order
+    from clap_core.tasks.registry import make_task
+    records = [e for row in rows if row["variation_id"] == "push_button+0" for e in row["episode_records"]]
+    assert all(e["step_instructions"] == list(make_task("push_button+0").plan().steps)[:e["steps"]] for e in records)
 
 
 def test_interrupted_evaluation_resumes_to_the_same_summary(tmp_path):
