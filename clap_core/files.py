@@ -25,6 +25,16 @@ def writing(path: Path):
         raise ClapError(f"could not write {path}: {e.strerror or e}") from None
 
 
+def _no_follow(path, flags):
+    return os.open(path, flags | os.O_NOFOLLOW, 0o666)
+
+
+def open_inside(path: Path, mode: str):
+    """`open(path, mode)` that refuses a link as the file itself (OSError ELOOP), for files written in place
+    (locks, appended lines): the folder's own links are refused when its lock is taken (folder_lock)."""
+    return open(path, mode, opener=_no_follow)
+
+
 def write_json_atomic(path: Path, obj) -> None:
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
@@ -97,7 +107,7 @@ def repair_jsonl(path: Path) -> str | None:
     path = Path(path)
     if not path.is_file():
         return None
-    with writing(path), open(path, "r+b") as f:
+    with writing(path), open_inside(path, "r+b") as f:
         start = _torn_tail(f)
         if start is None:
             return None
@@ -109,7 +119,7 @@ def append_jsonl(path: Path, row: dict, sync: bool = True) -> None:
     """One line, flushed (and fsynced unless `sync` is False: frequent, cheap-to-lose lines like losses).
     A torn last line left by an earlier interrupted append is cut off first, never appended to."""
     path = Path(path)
-    with writing(path), open(path, "a+b") as f:  # reads anywhere, writes at the end
+    with writing(path), open_inside(path, "a+b") as f:  # reads anywhere, writes at the end
         start = _torn_tail(f)
         if start is not None:
             f.truncate(start)

@@ -8,7 +8,11 @@ holds it. Readers take no lock and change nothing.
 
 The lock is an fcntl lock on FOLDER/.clap.lock, which holds the pid of its holder; the kernel drops it when
 the holder exits, however it ends (a kill -9 included), so a stale lock file never blocks anyone. The file
-stays behind (removing it would race with a process that has just opened it)."""
+stays behind (removing it would race with a process that has just opened it).
+
+Taking the lock is also where a folder from someone else is checked before anything is written to it: a link
+anywhere inside it (a file or a folder; writers would follow it out) is refused, and so is a folder that holds
+another command's work (a training run's --out over an evaluation's results, and every other pairing)."""
 
 from __future__ import annotations
 
@@ -17,9 +21,31 @@ import os
 from pathlib import Path
 
 from .errors import UsageError
-from .files import writing
+from .files import open_inside, writing
 
 LOCK_FILE = ".clap.lock"
+# what each writer's folder holds that no other writer's does
+MARKERS = {"dataset folder": ("meta.json", "episodes.jsonl", "object_scenes.jsonl"),
+           "results folder": ("results.jsonl",),
+           "run folder": ("metrics.jsonl", "model")}
+
+
+def check_no_links(folder: Path, what: str) -> None:
+    """UsageError naming the first link found inside `folder` (walked without following links)."""
+    for root, dirs, files in os.walk(folder):
+        for name in (*dirs, *files):
+            path = Path(root) / name
+            if path.is_symlink():
+                raise UsageError(f"{what} {folder} holds a link, {path}: a folder's files are written only inside "
+                                 "it; remove the link or choose another folder")
+
+
+def check_kind(folder: Path, what: str) -> None:
+    """UsageError if `folder` holds another kind of writer's work than `what`."""
+    for kind, markers in MARKERS.items():
+        found = next((m for m in markers if (folder / m).exists()), None)
+        if kind != what and found is not None:
+            raise UsageError(f"{folder} holds a {kind} ({folder / found}), not a {what}: choose another folder")
 
 
 class FolderBusyError(UsageError):
@@ -39,8 +65,11 @@ class FolderLock:
         """Take the lock (the folder must exist); refused at once, never waited for, when it is held."""
         if self._file is not None:
             return self
+        check_no_links(self.folder, self.what)
+        if self.what in MARKERS:
+            check_kind(self.folder, self.what)
         try:
-            f = open(self.path, "a+")
+            f = open_inside(self.path, "a+")
         except OSError as e:
             raise UsageError(f"{self.what} {self.folder} cannot be written ({self.path}: {e.strerror or e})") from None
         try:

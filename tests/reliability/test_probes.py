@@ -9,6 +9,8 @@ the end-to-end tests in tests/cli/test_train_and_evaluate.py, the training-state
   one error line             a write that fails mid-run (a full disk), a corrupt results config.json
   matching summary           a results folder resumed with other --tasks
   rich markup                "[/]" in the task text and in the video path
+  links inside a folder      a linked .clap.lock, results.jsonl, episodes/ or videos/ (issue 29)
+  another command's folder   a training run's --out over an evaluation, an evaluation over a dataset
 """
 
 from __future__ import annotations
@@ -282,3 +284,47 @@ def test_markup_in_the_task_text_and_the_video_path_is_printed_and_the_video_wri
                     "--video-size", "32", "--fps", "5")
     assert video.stat().st_size > 0 and len(imageio.mimread(video)) > 1
     assert str(video) in result.stdout.replace("\n", "")
+
+
+# --- links inside a folder: refused before any work, the link's target unchanged
+
+@pytest.mark.parametrize("link", [LOCK_FILE, "results.jsonl", "videos"])
+def test_a_link_inside_a_results_folder_exits_2_and_leaves_its_target_alone(tmp_path, link):
+    out, target = tmp_path / "eval", tmp_path / "target"
+    out.mkdir()
+    if link == "videos":
+        target.mkdir()
+    else:
+        target.write_text("precious\n")
+    (out / link).symlink_to(target)
+    result = invoke(*EVALUATE, "--videos", "1", "--out", out, code=2)
+    one_error_line(result, "holds a link", link)
+    assert (list(target.iterdir()) == [] if link == "videos" else target.read_text() == "precious\n")
+
+
+def test_a_linked_episodes_folder_in_a_dataset_exits_2_and_nothing_is_written_through_it(tmp_path, dataset):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    elsewhere = tmp_path / "elsewhere"
+    shutil.move(root / "episodes", elsewhere)
+    (root / "episodes").symlink_to(elsewhere)
+    before = sorted(p.name for p in elsewhere.rglob("*"))
+    one_error_line(invoke("collect", root, *COLLECT, "--episodes-per-variation", "3", code=2), "holds a link")
+    assert sorted(p.name for p in elsewhere.rglob("*")) == before
+
+
+# --- another command's folder: refused before it is written
+
+def test_an_evaluation_over_a_dataset_folder_is_refused_and_the_dataset_unchanged(tmp_path, dataset):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    before = {p: p.read_bytes() for p in root.rglob("*") if p.is_file()}
+    one_error_line(invoke(*EVALUATE, "--out", root, code=2), "holds a dataset folder")
+    assert {p: p.read_bytes() for p in root.rglob("*") if p.is_file()} == before
+
+
+def test_a_training_run_over_an_evaluation_folder_is_refused_and_its_config_kept(tmp_path, dataset):
+    out = tmp_path / "eval"
+    invoke(*EVALUATE, "--out", out)
+    config = (out / "config.json").read_bytes()
+    result = invoke("train-actor", dataset, "--out", out, "--steps", "1", code=2)
+    one_error_line(result, "holds a results folder")
+    assert (out / "config.json").read_bytes() == config
