@@ -7,6 +7,7 @@ starts. Configs call the value checks in `__post_init__`, so a YAML file is held
 
 from __future__ import annotations
 
+import json
 import tempfile
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -151,3 +152,23 @@ def check_model_servers(count: int | None, address: str | None, served: list[str
     if count and not served:
         raise UsageError("--model-servers: this policy has no learned model to serve "
                          "(the expert and oracles need none)")
+
+
+def check_no_custom_code(source: str | Path, what: str) -> None:
+    """A model folder from someone else may carry Python for transformers to import (`auto_map` in a config,
+    .py files beside it); clap never runs a folder's code, so such a folder is refused with one line, never
+    prompted for. Hugging Face ids are loaded with trust_remote_code=False, which refuses the same."""
+    folder = Path(source)
+    if not folder.is_dir():
+        return
+    for path in sorted(folder.iterdir()):
+        if path.suffix == ".py":
+            raise UsageError(f"{what} {folder} holds Python code ({path.name}); clap runs no code from a model folder")
+        if path.suffix == ".json" and path.is_file() and not path.is_symlink():
+            try:
+                content = json.loads(path.read_text())
+            except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+                continue  # the loader reports a damaged file
+            if isinstance(content, dict) and "auto_map" in content:
+                raise UsageError(f"{what} {folder} asks to run custom code (auto_map in {path.name}); clap runs no "
+                                 "code from a model folder")

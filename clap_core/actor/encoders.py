@@ -28,6 +28,7 @@ from transformers import (AutoTokenizer, CLIPTextConfig, CLIPTextModel, Dinov2Co
 
 from ..errors import UsageError
 from ..geometry import ViewGeometry
+from ..validation import check_no_custom_code
 
 TINY = "tiny"
 PAPER_SIGLIP = "google/siglip-base-patch16-224"  # hidden 768, 12 layers, patch 16
@@ -75,6 +76,7 @@ def load_hf(cls, source: str | Path, weights: bool, tiny):
     weights), or `tiny()` for "tiny"."""
     if str(source) == TINY:
         return tiny()
+    check_no_custom_code(source, cls.__name__)
     try:
         if weights:
             return cls.from_pretrained(source)
@@ -87,8 +89,9 @@ def load_hf(cls, source: str | Path, weights: bool, tiny):
 def load_tokenizer(source: str | Path, max_length: int):
     if str(source) == TINY:
         return byte_tokenizer(max_length)
+    check_no_custom_code(source, "tokenizer")
     try:
-        return AutoTokenizer.from_pretrained(source)
+        return AutoTokenizer.from_pretrained(source, trust_remote_code=False)
     except (OSError, ValueError) as e:
         raise UsageError(f"cannot load the tokenizer of {source!r}: {e}") from None
 

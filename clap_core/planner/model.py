@@ -22,6 +22,7 @@ from safetensors.torch import load_file, save_file
 from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
 
 from ..errors import ClapError, CorruptDataError, UsageError
+from ..validation import check_no_custom_code
 
 TINY = "tiny"
 PAD, EOS = "<|endoftext|>", "<|im_end|>"
@@ -208,8 +209,9 @@ def load_processor(name: str, image_size: int):
     """The processor of a Hugging Face id or local folder, set to pass image_size views unresized."""
     from transformers import AutoProcessor
 
+    check_no_custom_code(name, "planner processor")
     try:
-        processor = AutoProcessor.from_pretrained(name)
+        processor = AutoProcessor.from_pretrained(name, trust_remote_code=False)
     except (OSError, ValueError) as e:
         raise UsageError(f"{_loading(name, 'processor')}: {str(e).splitlines()[0]}") from None
     pixels = image_size * image_size
@@ -222,6 +224,7 @@ def load_pretrained(name: str, dtype: torch.dtype = torch.float32):
     mixed-precision training)."""
     from transformers import Qwen2_5_VLForConditionalGeneration
 
+    check_no_custom_code(name, "planner model")
     try:
         return Qwen2_5_VLForConditionalGeneration.from_pretrained(name, dtype=dtype)
     except (OSError, ValueError) as e:
@@ -285,6 +288,7 @@ def load_planner(directory: Path, base: str | None, trainable: bool = False, vis
     from .pointer import GroundedPlanner, has_pointer
 
     directory = Path(directory)
+    check_no_custom_code(directory, "planner")  # before the damaged-checkpoint handler below, which would hide it
     model = load_pretrained(base, dtype) if base is not None else None  # a missing base is its own error
     try:
         if base is None:

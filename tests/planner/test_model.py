@@ -115,9 +115,9 @@ def test_the_tiny_tokenizers_spaces_apart_give_a_word_one_token_wherever_it_stan
 
     apart, merged = (build_job(data_dir, _config("tiny", tokenizer_spaces=spaces)).encoder.tokenizer
                       for spaces in ("apart", "merged"))
-    # the library's answers name an object after a quote, an instruction after a space
-    assert "olive" in words(apart, '{"olive cup"') and "olive" in words(apart, "pick up the olive cup")
-    assert "olive" not in words(merged, '{"olive cup"') and " olive" in words(merged, "pick up the olive cup")
+    # an answer names an object after a quote, an instruction after a space
+    assert "drawer" in words(apart, '{"drawer"') and "drawer" in words(apart, "open the drawer")
+    assert "drawer" not in words(merged, '{"drawer"') and " drawer" in words(merged, "open the drawer")
     for tokenizer in (apart, merged):
         text = '{"plan":["lift the olive cup 12 cm"]}'
         assert tokenizer.decode(tokenizer(text)["input_ids"]) == text

@@ -328,3 +328,24 @@ def test_a_training_run_over_an_evaluation_folder_is_refused_and_its_config_kept
     result = invoke("train-actor", dataset, "--out", out, "--steps", "1", code=2)
     one_error_line(result, "holds a results folder")
     assert (out / "config.json").read_bytes() == config
+
+
+# --- a model folder with custom code: refused at once, its code never runs, nothing asked
+
+@pytest.mark.parametrize("where", ["processor", "actor"])
+def test_a_model_folder_that_asks_to_run_its_code_is_refused_and_the_code_never_runs(tmp_path, untrained_runs, where):
+    run = shutil.copytree(untrained_runs / ("planner" if where == "processor" else "actor"), tmp_path / "run")
+    marker = tmp_path / "code-ran"
+    folder = run / "model"
+    if where == "actor":
+        folder = next(p.parent for p in folder.rglob("config.json") if p.parent != folder)  # an encoder's folder
+    (folder / "custom.py").write_text(f"open({str(marker)!r}, 'w').write('ran')\n")
+    config = next(p for p in folder.glob("*config.json"))
+    content = json.loads(config.read_text())
+    (folder / config.name).write_text(json.dumps(content | {"auto_map": {"AutoProcessor": "custom.Custom"}}))
+    options = ["--planner", run, "--actor", "oracle"] if where == "processor" else ["--planner", "oracle", "--actor", run]
+    started = time.perf_counter()
+    result = invoke(*EVALUATE, "--policy", "clap", *options, "--out", tmp_path / "eval", code=2)
+    assert time.perf_counter() - started < 5
+    one_error_line(result, "runs no code from a model folder")
+    assert not marker.exists()
