@@ -24,6 +24,13 @@ class Action:
     ignore_collisions: bool = False
 
     def __post_init__(self):
+        # a NaN or infinite target would hang the IK; a wrong shape would be read as another pose
+        for name, size in (("position", 3), ("quaternion", 4)):
+            values = np.asarray(getattr(self, name), dtype=np.float64)
+            if values.shape != (size,) or not np.isfinite(values).all():
+                raise ValueError(f"an action's {name} is {size} finite numbers, got {getattr(self, name)!r}")
+        if not np.linalg.norm(self.quaternion) > 1e-6:
+            raise ValueError(f"an action's quaternion has no direction: {self.quaternion!r}")
         object.__setattr__(self, "position", tuple(float(v) for v in self.position))
         object.__setattr__(self, "quaternion", tuple(float(v) for v in canonical_quaternion(self.quaternion)))
         object.__setattr__(self, "gripper_open", bool(self.gripper_open))

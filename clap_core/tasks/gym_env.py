@@ -113,11 +113,16 @@ class ClapGymEnv(gymnasium.Env):
 
     @staticmethod
     def to_action(action: dict) -> Action:
-        quaternion = np.asarray(action["quaternion"], dtype=np.float64)
-        if not np.linalg.norm(quaternion) > 1e-6:
-            raise ValueError(f"the action's quaternion has no direction: {quaternion}")
-        return Action(np.asarray(action["position"], dtype=np.float64), quaternion, int(action["gripper_open"]) == 1,
-                      int(action["ignore_collisions"]) == 1)
+        """A sample of the action space as an Action; ValueError naming the field that is not one."""
+        if not isinstance(action, dict) or set(action) != {"position", "quaternion", "gripper_open", "ignore_collisions"}:
+            raise ValueError("an action is a dict of position, quaternion, gripper_open and ignore_collisions, "
+                             f"got {action!r}")
+        for flag in ("gripper_open", "ignore_collisions"):
+            value = np.asarray(action[flag])
+            if value.shape != () or value.item() not in (0, 1):
+                raise ValueError(f"the action's {flag} is 0 or 1, got {action[flag]!r}")
+        return Action(np.asarray(action["position"], dtype=np.float64), np.asarray(action["quaternion"], dtype=np.float64),
+                      int(action["gripper_open"]) == 1, int(action["ignore_collisions"]) == 1)
 
     @staticmethod
     def from_action(action: Action) -> dict:

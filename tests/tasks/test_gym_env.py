@@ -72,3 +72,21 @@ def test_truncated_at_the_step_limit_and_motion_failures_end_the_episode():
     assert (reward, terminated, truncated, info["motion"]["ok"]) == (0.0, True, False, False)
     assert info["motion"]["reason"]
     env.close()
+
+
+@pytest.mark.parametrize("field, value", [("position", [np.nan, 0.0, 1.0]), ("position", [0.0, np.inf, 1.0]),
+                                          ("position", [0.1, 0.2]), ("quaternion", [0.0, 0.0, 0.0, 0.0]),
+                                          ("quaternion", [np.nan, 0.0, 0.0, 1.0]), ("gripper_open", 5),
+                                          ("ignore_collisions", -1)])
+def test_an_action_outside_the_action_space_is_a_value_error_naming_its_field_not_a_hang(field, value):
+    import time
+
+    env = ClapGymEnv("push_button+0", image_size=SIZE)
+    observation, _ = env.reset(seed=0)
+    action = {"position": observation["gripper_pose"][:3], "quaternion": observation["gripper_pose"][3:],
+              "gripper_open": 1, "ignore_collisions": 0}
+    started = time.perf_counter()
+    with pytest.raises(ValueError, match=field):
+        env.step(action | {field: np.asarray(value)})
+    assert time.perf_counter() - started < 1
+    env.close()
