@@ -2,7 +2,8 @@
 
 Exit codes: 0 done; 1 a failure while running (corrupt data, a simulator or disk error); 2 a usage error
 (an option, value, name, config file or output path that cannot be used; nothing has been written);
-130 interrupted. Every error is one line on stderr, never a traceback. User input is checked by
+130 interrupted (Ctrl-C); 143 terminated (SIGTERM, `kill PID`: the workers stop with it). Every error is one
+line on stderr, never a traceback. User input is checked by
 `clap_core.validation`, which every subcommand and config uses. Text that comes from the user or the
 work (instructions, paths, failure reasons) is escaped before it meets rich's markup: "[/]" is text."""
 
@@ -10,7 +11,9 @@ from __future__ import annotations
 
 import functools
 import re
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Optional
 
@@ -41,6 +44,16 @@ def print_error(message: str) -> None:
                       soft_wrap=True)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (`kill PID`) raised in the main process, so that the command stops as Ctrl-C stops it: its
+    workers are ended and finished work stays on disk."""
+
+
+def _terminate(signum, frame):
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the workers' shutdown short
+    raise Terminated()
+
+
 class OneLineErrors(typer.core.TyperGroup):
     """Click's own usage errors (a missing option, a value out of range, an unknown flag) as one line and
     exit code 2, like the errors the commands raise, instead of a usage box."""
@@ -48,6 +61,8 @@ class OneLineErrors(typer.core.TyperGroup):
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, _terminate)
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except click.exceptions.NoArgsIsHelpError as e:
@@ -76,9 +91,10 @@ def user_errors(fn):
         except ClapError as e:
             print_error(str(e))
             raise typer.Exit(e.exit_code)
-        except KeyboardInterrupt:
-            err_console.print("[yellow]interrupted[/]: finished work is on disk; rerun the same command to resume")
-            raise typer.Exit(130)
+        except KeyboardInterrupt as e:
+            what, code = ("terminated", 143) if isinstance(e, Terminated) else ("interrupted", 130)
+            err_console.print(f"[yellow]{what}[/]: finished work is on disk; rerun the same command to resume")
+            raise typer.Exit(code)
     return wrapper
 
 

@@ -349,3 +349,33 @@ def test_a_model_folder_that_asks_to_run_its_code_is_refused_and_the_code_never_
     assert time.perf_counter() - started < 5
     one_error_line(result, "runs no code from a model folder")
     assert not marker.exists()
+
+
+# --- SIGTERM: the command stops as Ctrl-C stops it, its workers with it
+
+def test_kill_of_an_evaluation_with_workers_exits_143_and_leaves_no_process(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "eval"
+    command = [sys.executable, "-m", "clap_cli.main", *map(str, EVALUATE), "--episodes", "6", "--workers", "2",
+               "--out", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+    def children() -> set[int]:
+        found = subprocess.run(["pgrep", "-P", str(process.pid)], capture_output=True, text=True).stdout.split()
+        return {int(pid) for pid in found}
+
+    deadline = time.monotonic() + 120
+    while len(children()) < 2 and time.monotonic() < deadline:  # the pool's workers (and the resource tracker)
+        time.sleep(0.2)
+    workers = children()
+    assert len(workers) >= 2
+    time.sleep(2)  # the workers are running episodes
+    process.terminate()
+    assert process.wait(timeout=10) == 143
+    assert "terminated" in process.stderr.read()
+    time.sleep(1)
+    alive = {pid for pid in workers if Path(f"/proc/{pid}").exists()
+             and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"}
+    assert not alive
