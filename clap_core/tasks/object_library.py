@@ -57,10 +57,13 @@ class ObjectLibrary(Task):
 
     def build(self, env, rng):
         count = int(rng.integers(OBJECTS_PER_SCENE[0], OBJECTS_PER_SCENE[1] + 1))
-        kinds = rng.choice(list(KINDS), size=count)
-        colours: list[str] = []
-        for kind in kinds:  # distinct colours: every name is unique
-            options = [c for c in CORPUS[kind] if c not in colours]
+        kinds, colours = [], []
+        for _ in range(count):  # every name unique: a kind's colour not drawn before, a new colour where it can
+            left = {k: [c for c in CORPUS[k] if (k, c) not in zip(kinds, colours)] for k in KINDS}
+            kind = str(rng.choice([k for k in KINDS if left[k]]))
+            fresh = [c for c in left[kind] if c not in colours]
+            options = fresh or left[kind]  # buttons come in three colours only
+            kinds.append(kind)
             colours.append(options[int(rng.integers(len(options)))])
         spots = sample_positions(rng, [KINDS[k][0] for k in kinds], margin=0.01)
         for i, (kind, colour, spot) in enumerate(zip(kinds, colours, spots)):
