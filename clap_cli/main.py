@@ -243,9 +243,9 @@ def rollout(
         console.print("no checkpoints given (--planner/--actor or --checkpoint): running the scripted expert",
                       soft_wrap=True)
     if reason is not None:
-        console.print(Text(f"free text read as {reason.explain()}"), soft_wrap=True)
+        console.print(Text(f"{'free text' if reason.free_text else 'task'} read as {reason.explain()}"), soft_wrap=True)
     # free text goes to the policy as typed; the scene is the closest variation's
-    told = task if reason is not None and policy != "expert" else None
+    told = task if reason is not None and reason.free_text and policy != "expert" else None
     env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
     video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
     clouds = CloudRecorder(save_clouds, env, chosen) if save_clouds else None

@@ -15,7 +15,7 @@ import re
 from dataclasses import dataclass
 
 from ..errors import AmbiguousTaskError, UnknownTaskError
-from .instruction_words import WEIGHTS, Word, kind_of, read, tokens, vocabulary_words
+from .instruction_words import WEIGHTS, Word, kind_of, read, said_words, tokens, vocabulary_words
 from .registry import all_variations, level_of, make_task
 
 # Recall counts more than precision: people leave out what the template says (the base of the button, the
@@ -27,6 +27,15 @@ TIE_MARGIN = 0.05
 # against it) is no fit: "close the navy drawer" is neither the drawer nor the navy button.
 MIN_EXPLAINED = 0.6
 _LEVEL_ORDER = ("train", "l2", "l3", "l4", "other")
+# Words that say the opposite of each other: a variation whose instructions say one side and never the other
+# does not fit a text that says the other ("close the top drawer" is not open_drawer+2)
+OPPOSITES = ((frozenset({"open", "unclose", "unlatch"}), frozenset({"close", "shut", "seal"})),
+             (frozenset({"on"}), frozenset({"off"})),
+             (frozenset({"screw"}), frozenset({"unscrew"})),
+             (frozenset({"in", "into", "back"}), frozenset({"out"})),
+             (frozenset({"up", "raise", "lift"}), frozenset({"down", "lower"})))
+# Words that negate what follows: such a text says what not to do, which no task is
+NEGATIONS = frozenset({"not", "never", "don", "dont", "avoid", "without"})
 
 
 @dataclass(frozen=True)
@@ -78,6 +87,7 @@ class Resolution:
     ignored: tuple[str, ...] = ()  # words no instruction uses
     corrected: tuple[str, ...] = ()  # misspellings read as a known word, "drawr=drawer"
     twins: tuple[str, ...] = ()  # variations the same words fit as well (same canonical instruction)
+    free_text: bool = True  # False: a bare task name, whose scene's own instruction the policy is told
 
     def explain(self) -> str:
         why = f"{self.variation} (\"{self.instruction}\"): matched {', '.join(self.matched)}"
@@ -198,6 +208,16 @@ def _matched(words: list[Word], fit: Fit) -> tuple[str, ...]:
     return tuple(out)
 
 
+def _opposed(text_words: set[str], entry: VariationWords) -> str | None:
+    """The text's word that its opposite in all of `entry`'s instructions contradicts, or None."""
+    said = [said_words(p.text) for p in entry.phrasings]
+    for side, other in OPPOSITES + tuple((b, a) for a, b in OPPOSITES):
+        typed = text_words & side
+        if typed and any(words & other for words in said) and not any(words & side for words in said):
+            return sorted(typed)[0]
+    return None
+
+
 def _earliest(fits: list[Fit]) -> Fit:
     return min(fits, key=lambda f: _LEVEL_ORDER.index(f.entry.level))
 
@@ -214,6 +234,9 @@ def resolve_instruction(text: str) -> Resolution:
         chosen = min(exact, key=lambda e: _LEVEL_ORDER.index(e.level))
         return Resolution(text=shown, variation=chosen.variation, instruction=shown, matched=("the whole instruction",),
                           twins=tuple(e.variation for e in exact if e is not chosen))
+    negated = sorted(set(tokens(text)) & NEGATIONS)
+    if negated:
+        raise UnknownTaskError(f"{shown!r} says what not to do ({', '.join(negated)}); give the task to do")
     words, unknown = read(text, _known_words())
     fixed, corrected = _correct_spelling(text, unknown)
     if corrected:
@@ -224,6 +247,14 @@ def resolve_instruction(text: str) -> Resolution:
         raise UnknownTaskError(f"no task's instructions use any word of {shown!r}; `clap tasks` lists the "
                                "variations and their instructions")
     fits = sorted((_fit(unique, e) for e in _index()), key=lambda f: -f.score)
+    typed = said_words(fixed)
+    opposed = {f.entry.variation: word for f in fits if (word := _opposed(typed, f.entry)) is not None}
+    if fits[0].entry.variation in opposed:
+        closest = fits[0]
+        fits = [f for f in fits if f.entry.variation not in opposed]
+        if not fits or fits[0].score < closest.score / 2:
+            raise UnknownTaskError(f"{shown!r} says {opposed[closest.entry.variation]!r}, the opposite of the closest "
+                                   f"variation, {_describe(closest)}, and no other fits; `clap tasks` lists them")
     best = fits[0]
     contenders = [f for f in fits if f.score >= best.score - TIE_MARGIN]
     meanings: dict[str, list[Fit]] = {}

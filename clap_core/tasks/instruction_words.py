@@ -231,6 +231,11 @@ def _apply_phrases(words: list[str]) -> list[str]:
     return joined.split()
 
 
+def said_words(text: str) -> set[str]:
+    """The words `text` says, its phrases read ("the open box" says box, not open)."""
+    return set(_apply_phrases(tokens(text)))
+
+
 def read(text: str, known: frozenset[str] = frozenset()) -> tuple[list[Word], list[str]]:
     """The meaningful words of `text` and the words it has that mean nothing to the vocabulary.
 

@@ -93,8 +93,15 @@ def resolve_with_reason(name: str) -> tuple[str, "Resolution | None"]:
     if key in ids:
         return key, None
     by_task = {vid.partition("+")[0]: vid for vid in reversed(ids)}
-    if key in by_task:
-        return by_task[key], None
+    task = key if key in by_task else key[:-1] if key.endswith("s") and key[:-1] in by_task else None
+    if task is not None:  # a bare task name ("push button", "push buttons"): its first variation, saying so
+        from .instruction_resolver import Resolution
+
+        chosen = by_task[task]
+        others = tuple(v for v in ids if v.partition("+")[0] == task and v != chosen)
+        return chosen, Resolution(text=name, variation=chosen, instruction=make_task(chosen).instructions()[0],
+                                  matched=(f"the task name {task}: its first variation",), twins=others,
+                                  free_text=False)
     if re.fullmatch(r"[a-z0-9_]+\+\d*", key):  # meant as an id: suggest ids, not instructions
         suggestions = difflib.get_close_matches(key, ids, n=3, cutoff=0.6)
         hint = f"; did you mean {', '.join(suggestions)}?" if suggestions else ""

@@ -217,3 +217,36 @@ def test_text_no_variation_fits_is_a_usage_error(text, message):
     with pytest.raises(UnknownTaskError, match=re.escape(message)) as info:
         resolve(text)
     assert info.value.exit_code == 2
+
+
+@pytest.mark.parametrize("text, not_run", [
+    ("close the top drawer", "open_drawer+2"), ("turn off the lamp", "lamp_on+0"),
+    ("unscrew the white light bulb", "light_bulb_in+19"), ("put the shoes back in the box", "take_shoes_out_of_box+0"),
+    ("put the toilet seat down", "toilet_seat_up+0"),
+])
+def test_text_that_says_the_opposite_of_a_variation_never_runs_it(text, not_run):
+    try:
+        chosen = resolve(text)
+    except UnknownTaskError as e:
+        assert e.exit_code == 2
+    else:
+        assert chosen != not_run
+
+
+@pytest.mark.parametrize("text", ["don't open the top drawer", "never open the top drawer", "do not push the button"])
+def test_text_that_says_what_not_to_do_is_refused(text):
+    with pytest.raises(UnknownTaskError, match="says what not to do"):
+        resolve(text)
+
+
+def test_an_opposite_within_the_benchmark_is_its_own_task():
+    assert resolve("close the drawer at the bottom") == "close_drawer+0"
+
+
+@pytest.mark.parametrize("name", ["push button", "push buttons", "push_button"])
+def test_a_bare_task_name_runs_its_first_variation_and_says_which_and_what_else(name):
+    from clap_core.tasks.registry import resolve_with_reason
+
+    variation, reason = resolve_with_reason(name)
+    assert variation == "push_button+0" and not reason.free_text
+    assert "push_button+3" in reason.twins and "first variation" in reason.explain()
