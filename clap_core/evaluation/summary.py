@@ -1,4 +1,4 @@
-"""Scores from results.jsonl as BENCHMARK.md defines them: a variation's score is the mean over test
+"""Scores from results.jsonl as docs/benchmark.md defines them: a variation's score is the mean over test
 seeds of its success rate; a level's score is the unweighted mean over its variations; the standard
 deviation is over seeds (of the variation's rate, and of the level's per-seed mean). The average is the
 paper's: the mean of the four level means (L1-L4), written only when all four levels were run.

@@ -1,7 +1,7 @@
 """The tiny planner's pointer head: every pixel pair of an answer read out of the image instead of written as
 free digits (the tiny configuration only; a pretrained Qwen writes its coordinates itself).
 
-A from-scratch Qwen2.5-VL learns the answer's text but not to ground its pixels (DESIGN.md, Models: its
+A from-scratch Qwen2.5-VL learns the answer's text but not to ground its pixels (docs/design.md, Models: its
 rotary positions shape attention, yet the values attention returns carry no position). The head adds the
 dense readout that grounds it: for each point value of an answer (an object's or the keypoint's three
 [u, v] pairs), the language model's last hidden state just before the value's first digit is the query -

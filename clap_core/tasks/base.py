@@ -1,4 +1,4 @@
-"""The task API of the benchmark (BENCHMARK.md, "What every task defines")."""
+"""The task API of the benchmark (docs/benchmark.md, "What every task defines")."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""GemBench's variation ids per level (BENCHMARK.md), as data."""
+"""GemBench's variation ids per level (docs/benchmark.md), as data."""
 
 TRAIN = (
     "push_button+0", "push_button+3", "push_button+4",

@@ -1,5 +1,5 @@
-"""The scenes, plans and success checks that must be GemBench's (BENCHMARK.md, "Details that must match
-GemBench"): what each L4 scene holds and the order of its sub-goals, all nine groceries on the table, and
+"""The scenes, plans and success checks that must be GemBench's (docs/benchmark.md, the paragraph after the
+levels): what each L4 scene holds and the order of its sub-goals, all nine groceries on the table, and
 success only for an object held at the target or a grocery let go."""
 
 import numpy as np
