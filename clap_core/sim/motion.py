@@ -97,10 +97,11 @@ class MotionPlanner:
         for body, links, limit in movers:
             for obstacle in obstacles:
                 standing = obstacle == self.world.bodies["table"] and body == self.robot.id
-                for link in range(2, 12) if standing else links:  # the base links stand on the table
-                    pts = pb.getClosestPoints(body, obstacle, max(limit, 0.0), linkIndexA=link, physicsClientId=c)
-                    if any(p[8] < limit for p in pts):
-                        return True
+                checked = range(2, 12) if standing else links  # the base links stand on the table
+                # one query for the whole body, its points filtered by link: a query per link costs ten times more
+                pts = pb.getClosestPoints(body, obstacle, max(limit, 0.0), physicsClientId=c)
+                if any(p[8] < limit and p[3] in checked for p in pts):
+                    return True
         for a, b in SELF_COLLISION_PAIRS:
             pts = pb.getClosestPoints(self.robot.id, self.robot.id, 0.0, linkIndexA=a, linkIndexB=b, physicsClientId=c)
             if any(p[8] < tol for p in pts):
