@@ -172,7 +172,10 @@ def register_all() -> list[str]:
     for variation in all_variations():
         ids.append(gym_id(variation))
         if ids[-1] not in gymnasium.registry:
-            gymnasium.register(ids[-1], entry_point=f"{__name__}:ClapGymEnv", kwargs={"variation": variation})
+            # the benchmark's step limit in the spec, as wrappers and trainers read it (make(..., max_episode_steps=N)
+            # with max_steps=N changes both)
+            gymnasium.register(ids[-1], entry_point=f"{__name__}:ClapGymEnv", kwargs={"variation": variation},
+                               max_episode_steps=GEMBENCH_STEPS)
     return ids
 
 

@@ -90,3 +90,7 @@ def test_an_action_outside_the_action_space_is_a_value_error_naming_its_field_no
         env.step(action | {field: np.asarray(value)})
     assert time.perf_counter() - started < 1
     env.close()
+
+
+def test_the_registered_spec_carries_the_benchmarks_step_limit():
+    assert gymnasium.spec("clap/open_drawer-0").max_episode_steps == 25
