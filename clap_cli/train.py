@@ -24,6 +24,7 @@ BATCH = typer.Option(None, "--batch-size", help="samples per step and device (be
 LR = typer.Option(None, help="peak learning rate")
 VAL_EVERY = typer.Option(None, help="validate every N optimiser steps (0: at the end only)")
 RESUME = typer.Option(False, "--resume", help="continue the run in --out from its last checkpoint")
+SEED = typer.Option(None, help="the run's seed: initial weights and batch order (default 0); same seed, same run")
 DEVICE = typer.Option(None, help="auto | cpu | cuda")
 LOG_WITH = typer.Option(None, help="also log every metrics line to tensorboard | wandb | trackio | mlflow "
                                    "(through accelerate; RUN/metrics.jsonl stays the record)")
@@ -76,6 +77,7 @@ def finetune_planner(
                                                       "parses) | free (strict parsing)"),
     resume: bool = RESUME,
     device: Optional[str] = DEVICE,
+    seed: Optional[int] = SEED,
     log_with: Optional[str] = LOG_WITH,
 ):
     """Fine-tune the coarse task planner (Qwen2.5-VL; LoRA from pretrained weights, every weight for the tiny model)."""
@@ -86,7 +88,7 @@ def finetune_planner(
                                  grad_accum=grad_accum, lr=lr, lora_rank=lora_rank, lora_alpha=lora_alpha, vision=vision,
                                  val_every=val_every, device=device, decoding=decoding, no_language_plans=no_language_plans,
                                  no_object_positions=no_object_positions, no_last_step=no_last_step,
-                                 no_reason_plan=no_reason_plan, no_reason_objects=no_reason_objects)
+                                 no_reason_plan=no_reason_plan, no_reason_objects=no_reason_objects, seed=seed)
     run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, "planner", log_with)
 
 
@@ -110,6 +112,7 @@ def train_actor(
     val_every: Optional[int] = VAL_EVERY,
     resume: bool = RESUME,
     device: Optional[str] = DEVICE,
+    seed: Optional[int] = SEED,
     log_with: Optional[str] = LOG_WITH,
 ):
     """Train the fine-grained action predictor (or, with --baseline rvt2, the RVT-2 baseline)."""
@@ -118,6 +121,6 @@ def train_actor(
     cfg = resolve_actor_config(preset, config, encoders=encoders, siglip=siglip, dinov2=dinov2, inputs=actor_inputs,
                                baseline=baseline,
                                steps=steps, epochs=epochs, batch_size=batch_size, lr=lr, val_every=val_every,
-                               device=device)
+                               device=device, seed=seed)
     out = out or Path("runs") / ("rvt2" if cfg.baseline == "rvt2" else "actor")
     run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, cfg.baseline or "actor", log_with)

@@ -216,7 +216,7 @@ def resolve_actor_config(preset: str | None = "cpu", config: Path | None = None,
                          inputs: str | None = None,
                          steps: int | None = None, epochs: float | None = None, batch_size: int | None = None,
                          lr: float | None = None, val_every: int | None = None,
-                         device: str | None = None) -> ActorConfig:
+                         device: str | None = None, seed: int | None = None) -> ActorConfig:
     """Defaults, preset (examples/configs/actor-<preset>.yaml, or rvt2-<preset>.yaml with baseline rvt2),
     the user's YAML, then the flags. A batch size given without a learning rate scales the resolved lr
     linearly (the paper's 0.0024 is for batch 192)."""
@@ -224,7 +224,7 @@ def resolve_actor_config(preset: str | None = "cpu", config: Path | None = None,
         raise UsageError(f"--baseline is rvt2 or absent, got {baseline!r}")
     kind = "rvt2" if baseline == "rvt2" else "actor"
     overrides = {"encoders": encoders, "siglip": siglip, "dinov2": dinov2, "inputs": inputs}
-    optim = {"steps": steps, "epochs": epochs, "val_every": val_every, "device": device}
+    optim = {"steps": steps, "epochs": epochs, "val_every": val_every, "device": device, "seed": seed}
     resolved = resolve_job_config(ActorConfig, kind, preset, config, overrides, optim)
     if batch_size is not None or lr is not None:
         scaled = lr if lr is not None else resolved.optim.lr * batch_size / resolved.optim.batch_size

@@ -152,7 +152,7 @@ def resolve_planner_config(preset: str | None = "cpu", config: Path | None = Non
                            steps: int | None = None, epochs: float | None = None, batch_size: int | None = None,
                            grad_accum: int | None = None, lr: float | None = None, lora_rank: int | None = None,
                            lora_alpha: int | None = None, vision: str | None = None, val_every: int | None = None, device: str | None = None,
-                           decoding: str | None = None, **ablations: bool) -> PlannerConfig:
+                           decoding: str | None = None, seed: int | None = None, **ablations: bool) -> PlannerConfig:
     """Defaults, then the preset (examples/configs/planner-<preset>.yaml), then `config`, then the flags
     (None: not given). `ablations`: the --no-* flags by their names in ABLATION_FLAGS, True to switch off."""
     unknown = sorted(set(ablations) - set(ABLATION_FLAGS))
@@ -164,5 +164,5 @@ def resolve_planner_config(preset: str | None = "cpu", config: Path | None = Non
                                  "decoding": decoding}
     overrides |= {ABLATION_FLAGS[flag]: False for flag, off in ablations.items() if off}
     optim = {"steps": steps, "epochs": epochs, "batch_size": batch_size, "grad_accum": grad_accum, "lr": lr,
-             "val_every": val_every, "device": device}
+             "val_every": val_every, "device": device, "seed": seed}
     return resolve_job_config(PlannerConfig, "planner", preset, config, overrides, optim)

@@ -42,6 +42,8 @@ def tree(root: Path) -> set[str]:
 # (the working directory), {file} a plain file in it, {yaml_*} config files in it.
 BAD_INVOCATIONS = [
     (["rollout", "--task", "push_button+0", "--seed", "-5"], 2, "--seed must be >= 0"),
+    (["train-actor", "{tmp}", "--seed", "-1", "--out", "{tmp}/run"], 2, "seed must not be negative"),
+    (["finetune-planner", "{tmp}", "--seed", "-1", "--out", "{tmp}/run"], 2, "seed must not be negative"),
     (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--seed", "-3"], 2, "seed must be >= 0"),
     (["evaluate", "--tasks", "push_button+0", "--seeds", "-200"], 2, "--seeds must be >= 0"),
     (["collect", "/proc/x", "--tasks", "push_button+4"], 2, "dataset folder /proc/x cannot be written"),

@@ -102,6 +102,14 @@ def test_training_lowers_the_loss_and_writes_the_run_folder(tmp_path):
     assert config["kind"] == "line" and config["optim"]["steps"] == 40 and config["provenance"] == provenance()
 
 
+def test_the_same_seed_gives_the_same_weights_and_another_seed_other_ones(tmp_path):
+    def weights(name, seed):
+        train(LineJob(), tmp_path / name, dataclasses.replace(OPTIM, seed=seed))
+        return (tmp_path / name / "model" / "model.safetensors").read_bytes()
+
+    assert weights("a", 1) == weights("b", 1) != weights("c", 2)
+
+
 def test_resuming_a_finished_run_with_no_more_steps_leaves_its_folder_as_it_was(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, OPTIM)
