@@ -32,7 +32,8 @@ except ImportError:
 
 from clap_cli import train as train_commands
 from clap_core.errors import ClapError, UsageError
-from clap_core.validation import LEVEL_FORMS, check_seed, check_video_path, parse_level, parse_names, parse_seed_list
+from clap_core.validation import (LEVEL_FORMS, check_seed, check_video_path, parse_level, parse_names, parse_seed_list,
+                                  resolve_device)
 
 console = Console()
 err_console = Console(stderr=True)
@@ -103,7 +104,7 @@ PLANNER_OPTION = typer.Option(None, help="clap: the planner's run folder (`clap 
 ACTOR_OPTION = typer.Option(None, help="clap: the actor's run folder (`clap train-actor`), or oracle "
                                      "(the expert's action at the planner's keypoint: scores the planner alone)")
 CHECKPOINT_OPTION = typer.Option(None, help="rvt2: the baseline's run folder (`clap train-actor --baseline rvt2`)")
-DEVICE_OPTION = typer.Option("cpu", help="where the policy's models run: cpu | cuda")
+DEVICE_OPTION = typer.Option("auto", help="where the policy's models run: auto (CUDA if there is one) | cpu | cuda")
 DECODING_HELP = ("clap: the planner's decoding: grammar (constrained to the answer's grammar, every answer parses) "
                  "| free (plain generation, strict parsing: measures the raw parse rate)")
 LEVEL_HELP = f"GemBench level: {LEVEL_FORMS} (default train); exclusive with --tasks"
@@ -238,6 +239,7 @@ def rollout(
     variation, reason = resolve_with_reason(task)
     check_decoding(decoding)
     image_size = policy_image_size(policy, {"planner": planner, "actor": actor, "checkpoint": checkpoint}, image_size)
+    device = resolve_device(device)
     chosen = make_policy(policy, device=device, decoding=decoding, planner=planner, actor=actor, checkpoint=checkpoint)
     if policy == "expert":
         console.print("no checkpoints given (--planner/--actor or --checkpoint): running the scripted expert",
@@ -307,7 +309,8 @@ def evaluate(
     planner: Optional[str] = PLANNER_OPTION,
     actor: Optional[str] = ACTOR_OPTION,
     checkpoint: Optional[str] = CHECKPOINT_OPTION,
-    device: Optional[str] = typer.Option(None, help="where the policy's models run: cpu (default) | cuda"),
+    device: Optional[str] = typer.Option(None, help="where the policy's models run: auto (default: CUDA if there is "
+                                                    "one) | cpu | cuda"),
     decoding: Optional[str] = typer.Option(None, help=DECODING_HELP + " (default grammar)"),
     seeds: Optional[str] = typer.Option(None, help="test seeds, distinct, >= 0, comma separated (default 200,300,400,500,600)"),
     episodes: Optional[int] = typer.Option(None, help="episodes per variation and seed (default 20); more than a "

@@ -172,3 +172,18 @@ def check_no_custom_code(source: str | Path, what: str) -> None:
             if isinstance(content, dict) and "auto_map" in content:
                 raise UsageError(f"{what} {folder} asks to run custom code (auto_map in {path.name}); clap runs no "
                                  "code from a model folder")
+
+
+def resolve_device(device: str) -> str:
+    """auto (CUDA where torch sees it, else the CPU), cpu or cuda; cuda without a CUDA device is refused."""
+    if device not in ("auto", "cpu", "cuda"):
+        raise UsageError(f"device must be auto, cpu or cuda, got {device!r}")
+    if device == "cpu":
+        return device
+    import torch
+
+    if torch.cuda.is_available():
+        return "cuda"
+    if device == "cuda":
+        raise UsageError("--device cuda asked for, but torch sees no CUDA device")
+    return "cpu"

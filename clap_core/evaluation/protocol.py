@@ -29,7 +29,7 @@ from ..errors import CorruptDataError, UsageError
 from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic
 from ..folder_lock import FolderLock
 from ..validation import (check_at_least, check_model_servers, check_ray, check_seeds, check_selection, parse_level,
-                          prepare_output_dir)
+                          prepare_output_dir, resolve_device)
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
 from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size,
@@ -67,7 +67,7 @@ class EvalConfig:
     planner: str | None = None
     actor: str | None = None
     checkpoint: str | None = None
-    device: str = "cpu"  # where the policy's models run: cpu | cuda
+    device: str = "auto"  # where the policy's models run: auto (CUDA if there is one) | cpu | cuda
     decoding: str = "grammar"  # the planner's: grammar (every answer parses) | free (strict parsing)
     ray: str | None = None  # a Ray address (parallel_ray): one task per (seed, variation) there instead of `workers`
     # under `ray`, model servers (clap_core.policy.model_server) holding a learned policy's models for every task;
@@ -92,8 +92,7 @@ class EvalConfig:
                 object.__setattr__(self, name, str(value) if str(value) == ORACLE else recorded_path(value))
         check_policy_options(self.policy, self.policy_options())
         object.__setattr__(self, "image_size", policy_image_size(self.policy, self.policy_options(), self.image_size))
-        if self.device not in ("cpu", "cuda"):
-            raise UsageError(f"device must be cpu or cuda, got {self.device!r}")
+        object.__setattr__(self, "device", resolve_device(self.device))
         check_decoding(self.decoding)
         check_ray(self.ray, self.workers)
         check_model_servers(self.model_servers, self.ray, served_options(self.policy, self.policy_options()))

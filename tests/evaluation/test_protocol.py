@@ -117,3 +117,14 @@ def test_cli_evaluate_writes_results_summary_plot_and_videos(tmp_path):
     assert config["seeds"] == [200] and config["provenance"] == provenance()
     bad = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--seeds", "2x"])
     assert bad.exit_code == 2 and "--seeds takes integers" in bad.output  # a usage error
+
+
+def test_the_device_defaults_to_auto_and_cuda_without_one_is_refused():
+    import torch
+
+    assert EvalConfig(**SMALL).device == ("cuda" if torch.cuda.is_available() else "cpu")
+    with pytest.raises(ClapError, match="auto, cpu or cuda"):
+        EvalConfig(**SMALL, device="gpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ClapError, match="no CUDA device"):
+            EvalConfig(**SMALL, device="cuda")
