@@ -36,6 +36,7 @@ from ..validation import prepare_output_dir
 from . import run_dir as rd
 from . import trackers
 from .config import OptimConfig
+from .model_card import write_model_card
 
 
 class TrainingJob(Protocol):
@@ -207,6 +208,7 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
 
         def write(folder: Path):
             job.save_model(unwrapped, folder)
+            write_model_card(folder, config, step, total, latest_validation)
             torch.save({"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                         "torch_rng": torch.get_rng_state(),
                         "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
@@ -224,9 +226,12 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
         unwrapped.train()
         row = {"step": step, **{f"val/{k}": float(v) for k, v in metrics.items()}}
         record(row)
+        latest_validation.clear()
+        latest_validation.update(row)
         return row
 
     last: dict = {}
+    latest_validation: dict = {}  # for the model card
     model.train()
     micro = step * optim.grad_accum
     window_loss, window_parts, window_samples, window_start = 0.0, {}, 0, time.perf_counter()

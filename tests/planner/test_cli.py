@@ -26,6 +26,8 @@ def test_one_training_step_through_the_cli(data_dir, tmp_path):
     assert "button with the maroon base" in vocabulary["objects"]
     assert saved["job"]["tokenizer_sources"]["variations"] == list(TRAIN)  # training-level text only
     assert {"config.json", "model.safetensors", "tokenizer.json"} <= {p.name for p in (run / "model").iterdir()}
+    card = (run / "model" / "README.md").read_text()
+    assert "# planner" in card and "2 variations" in card and "(the clean protocol)" in card
     assert Planner.from_pretrained(run, device="cpu").config.image_size == IMAGE_SIZE
 
 

@@ -100,6 +100,10 @@ def test_training_lowers_the_loss_and_writes_the_run_folder(tmp_path):
     assert (run / "curves.png").stat().st_size > 1000
     config = json.loads((run / "config.json").read_text())
     assert config["kind"] == "line" and config["optim"]["steps"] == 40 and config["provenance"] == provenance()
+    # the checkpoint carries its model card: Hugging Face's metadata block, how far it trained, its validation
+    card = (run / "model" / "README.md").read_text()
+    assert card.startswith("---\nlicense: apache-2.0\n") and "for 40 of 40 optimiser steps" in card
+    assert f"Validation at step 40: mae {last['val/mae']:.4g}" in card
 
 
 def test_the_same_seed_gives_the_same_weights_and_another_seed_other_ones(tmp_path):
