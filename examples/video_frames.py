@@ -1,4 +1,7 @@
-"""Frames of a rollout video at the given shares of its length, side by side: frames.py VIDEO OUT.png [5 35 65 98]"""
+"""Frames of a rollout video at the given shares of its length, side by side, to look at without a player:
+
+    python examples/video_frames.py VIDEO OUT.png [5 35 65 98]
+"""
 import sys
 
 import imageio.v3 as iio
