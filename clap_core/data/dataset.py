@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..errors import CorruptDataError, UsageError
+from ..sim.cameras import CAMERA_NAMES
 from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic, write_jsonl_atomic
 from .archive import FORMAT_VERSION, read_archive
 from .episode import Episode, episode_filename, read_episode
@@ -74,8 +75,19 @@ class Dataset:
             meta = json.loads(path.read_text())
         except json.JSONDecodeError:
             raise CorruptDataError(f"{path} is not valid JSON") from None
-        if meta.get("format_version") != FORMAT_VERSION:
-            raise CorruptDataError(f"{path}: format version {meta.get('format_version')}, expected {FORMAT_VERSION}")
+        if not isinstance(meta, dict) or meta.get("format_version") != FORMAT_VERSION:
+            version = meta.get("format_version") if isinstance(meta, dict) else None
+            raise CorruptDataError(f"{path}: format version {version}, expected {FORMAT_VERSION}")
+        configs = meta.get("configs")
+        if not isinstance(configs, dict) or not all(isinstance(c, dict) for c in configs.values()):
+            raise CorruptDataError(f"{path}: \"configs\" is not an object of collection configs")
+        for kind, config in configs.items():  # what the cameras of every later reader are built from
+            size, cameras = config.get("image_size"), config.get("cameras")
+            if isinstance(size, bool) or not isinstance(size, int) or not 16 <= size <= 1024:
+                raise CorruptDataError(f"{path}: {kind}'s image_size must be a whole number of pixels in 16..1024, "
+                                       f"got {size!r}")
+            if cameras is not None and (not isinstance(cameras, list) or not set(cameras) <= set(CAMERA_NAMES)):
+                raise CorruptDataError(f"{path}: {kind}'s cameras must be among {', '.join(CAMERA_NAMES)}, got {cameras!r}")
         return meta
 
     def index(self, kind: str = "episodes") -> list[dict]:

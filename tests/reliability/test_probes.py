@@ -379,3 +379,16 @@ def test_kill_of_an_evaluation_with_workers_exits_143_and_leaves_no_process(tmp_
     alive = {pid for pid in workers if Path(f"/proc/{pid}").exists()
              and Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"}
     assert not alive
+
+
+# --- read files are validated before use
+
+@pytest.mark.parametrize("change, message", [({"image_size": 100000}, "image_size must be a whole number"),
+                                             ({"image_size": "128"}, "image_size must be a whole number"),
+                                             ({"cameras": ["front", "../x"]}, "cameras must be among")])
+def test_a_dataset_meta_with_an_impossible_camera_is_one_error_line_not_a_crash(tmp_path, dataset, change, message):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    meta = json.loads((root / "meta.json").read_text())
+    meta["configs"]["episodes"] |= change
+    (root / "meta.json").write_text(json.dumps(meta))
+    one_error_line(invoke("collect", root, *COLLECT, "--episodes-per-variation", "3", code=1), message)
