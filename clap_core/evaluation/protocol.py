@@ -105,8 +105,25 @@ def scene_seed(seed: int, episode: int) -> int:
     return seed * 1000 + episode
 
 
+RESULT_KEYS = ("variation_id", "level", "seed", "episodes", "successes", "rate")
+
+
 def read_results(out_dir: Path) -> list[dict]:
-    return read_jsonl(Path(out_dir) / RESULTS)  # a partial last line (interrupted append): the unit runs again
+    """The results lines, each checked (its keys, 1 episode or more, successes within them, the rate their
+    share): a forged or damaged line is a CorruptDataError naming it, before any episode runs. A partial last
+    line (an interrupted append) is left to the writer's repair: its unit runs again."""
+    path = Path(out_dir) / RESULTS
+    rows = read_jsonl(path)
+    for n, row in enumerate(rows, 1):
+        missing = [key for key in RESULT_KEYS if not isinstance(row, dict) or key not in row]
+        if missing:
+            raise CorruptDataError(f"{path} row {n} has no {', '.join(missing)}: the results are damaged")
+        episodes, successes = row["episodes"], row["successes"]
+        counts = all(isinstance(v, int) and not isinstance(v, bool) for v in (episodes, successes, row["seed"]))
+        if not counts or episodes < 1 or not 0 <= successes <= episodes or row["rate"] != successes / episodes:
+            raise CorruptDataError(f"{path} row {n}: {successes!r} successes of {episodes!r} episodes at rate "
+                                   f"{row['rate']!r} is no result: the results are damaged")
+    return rows
 
 
 def select_units(rows: list[dict], units: list[tuple[str, int]] | None) -> list[dict]:

@@ -392,3 +392,15 @@ def test_a_dataset_meta_with_an_impossible_camera_is_one_error_line_not_a_crash(
     meta["configs"]["episodes"] |= change
     (root / "meta.json").write_text(json.dumps(meta))
     one_error_line(invoke("collect", root, *COLLECT, "--episodes-per-variation", "3", code=1), message)
+
+
+@pytest.mark.parametrize("forged, message", [({"rate": 5.0}, "is no result"), ({"successes": 7}, "is no result"),
+                                             ({"episodes": None}, "has no episodes")])
+def test_a_forged_results_line_is_one_error_line_before_any_episode_runs(tmp_path, forged, message):
+    out = tmp_path / "eval"
+    invoke(*EVALUATE, "--out", out)
+    rows = read_jsonl(out / "results.jsonl")
+    rows[0] = {k: v for k, v in (rows[0] | forged).items() if v is not None}
+    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    one_error_line(invoke(*EVALUATE, "--seeds", "200,300", "--out", out, code=1), message, "results.jsonl row 1")
+    assert len(read_jsonl(out / "results.jsonl")) == 2  # nothing ran, nothing appended
