@@ -78,9 +78,16 @@ def check_selection(level: str | None, tasks: Sequence[str] | None) -> None:
                          "(use `clap tasks --level N` to list a level's variations)")
 
 
-def check_at_least(name: str, value: int, low: int) -> None:
+# a count a command turns into a list of jobs: far past any benchmark's (GemBench: 20 episodes a variation), short
+# of what would exhaust memory before the first job runs
+MAX_COUNT = 100_000
+
+
+def check_at_least(name: str, value: int, low: int, high: int = MAX_COUNT) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         raise UsageError(f"{name} must be an integer >= {low}, got {value!r}")
+    if value > high:
+        raise UsageError(f"{name} must be at most {high}, got {value}")
 
 
 def _nearest_existing(path: Path) -> Path:

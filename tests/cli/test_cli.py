@@ -157,3 +157,14 @@ def test_configs_take_every_form_of_a_level(form, level):
     assert CollectConfig(level=form).level == level
     assert CollectConfig().level == EvalConfig().level == "train"
     assert CollectConfig(tasks=("push_button+0",)).level is None  # the tasks say what runs
+
+
+@pytest.mark.parametrize("args", [["evaluate", "--tasks", "push_button+0", "--episodes", "1000000000"],
+                                  ["collect", "runs/never", "--tasks", "push_button+0", "--episodes-per-variation", "1000000000"]])
+def test_a_count_past_any_benchmarks_is_refused_at_once(args):
+    import time
+
+    started = time.perf_counter()
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "must be at most 100000" in result.output
+    assert time.perf_counter() - started < 5
