@@ -2,6 +2,8 @@
 # CLAP and RVT-2 on the whole of GemBench on 2 CPU cores, under the clean protocol (docs/benchmark.md): the data
 # are the 31 training variations' only (Table 4's low-data row: 10 demonstrations each), validation is seed 100,
 # and the four policies are scored on all 92 variations, L1 to L4, at test seed 200.
+# The four evaluations take hours on 2 cores (long-horizon episodes run up to 25 planner and actor steps); each
+# stage resumes and each evaluation grows by episodes, so the script may be run again, session after session.
 #   bash examples/gembench_cpu.sh                       # everything under runs/gembench-cpu
 #   OUT=/tmp/g EPISODES=2 OBJECT_SCENES=5 LIBRARY_SCENES=20 PLANNER_STEPS=50 ACTOR_STEPS=50 RVT2_STEPS=50 \
 #     EVAL_EPISODES=1 ORACLE_EPISODES=1 bash examples/gembench_cpu.sh   # a smoke run of every stage
@@ -45,7 +47,7 @@ train() {  # a finished run folder is kept; an interrupted one resumes
 evaluate() {
   local name=$1 episodes=$2; shift 2
   clap evaluate --tasks "$ALL" --seeds "$EVAL_SEED" --episodes "$episodes" --image-size "$IMAGE" \
-    --workers "$WORKERS" --videos 1 --out "$OUT/eval/$name" "$@"
+    --workers "$WORKERS" --out "$OUT/eval/$name" "$@"
 }
 collect() { clap collect "$@" --image-size "$IMAGE" --workers "$WORKERS"; }
 
@@ -65,12 +67,15 @@ timed train-rvt2 train "$OUT/rvt2" clap train-actor "$OUT/data" --val-data "$OUT
 wait $planner; wait $actor; wait $rvt2
 (cd "$OUT" && find planner/model actor/model rvt2/model -type f ! -name '*.tmp*' | sort | xargs sha256sum > checkpoints.sha256)
 
-# five episodes of each policy first, so that a stop leaves all four measured, then CLAP and RVT-2 extended to
-# EVAL_EPISODES (an evaluation folder grows: episodes 5.. of each unit run, 0-4 are kept)
-FIRST=$(( EVAL_EPISODES < ORACLE_EPISODES ? EVAL_EPISODES : ORACLE_EPISODES ))
-timed eval-clap evaluate clap "$FIRST" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
-timed eval-rvt2 evaluate rvt2 "$FIRST" --policy rvt2 --checkpoint "$OUT/rvt2"
+# a ladder of episode counts, so that a stop at any point leaves every variation measured: CLAP and RVT-2 with
+# 2 episodes each, then extended to 5 (an evaluation folder grows: only the new episodes run), the two oracles
+# with ORACLE_EPISODES, then CLAP and RVT-2 extended to EVAL_EPISODES
+for rung in 2 5; do
+  [ "$rung" -lt "$EVAL_EPISODES" ] || break
+  timed "eval-clap-$rung" evaluate clap "$rung" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
+  timed "eval-rvt2-$rung" evaluate rvt2 "$rung" --policy rvt2 --checkpoint "$OUT/rvt2"
+done
 timed eval-planner-oracle evaluate planner-oracle "$ORACLE_EPISODES" --policy clap --planner oracle --actor "$OUT/actor"
 timed eval-actor-oracle evaluate actor-oracle "$ORACLE_EPISODES" --policy clap --planner "$OUT/planner" --actor oracle
-timed eval-clap-more evaluate clap "$EVAL_EPISODES" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
-timed eval-rvt2-more evaluate rvt2 "$EVAL_EPISODES" --policy rvt2 --checkpoint "$OUT/rvt2"
+timed "eval-clap-$EVAL_EPISODES" evaluate clap "$EVAL_EPISODES" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
+timed "eval-rvt2-$EVAL_EPISODES" evaluate rvt2 "$EVAL_EPISODES" --policy rvt2 --checkpoint "$OUT/rvt2"
