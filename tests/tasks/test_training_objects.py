@@ -15,8 +15,10 @@ pytestmark = pytest.mark.xdist_group("test_training_objects")  # building 1240 s
 
 
 def test_the_written_training_pairs_are_what_the_training_scenes_hold():
-    # a task that changes its colours or objects must update TRAINING_PAIRS (and the corpus with it)
-    assert as_table(scene_pairs(TRAIN)) == {t: list(c) for t, c in sorted(TRAINING_PAIRS.items())}
+    # a task that changes its colours or objects must update TRAINING_PAIRS (and the corpus with it); the
+    # variations whose first scene names no colour (doors, drawers, groceries) are built once, not 40 times
+    coloured = [v for v in TRAIN if scene_pairs([v], range(1))]
+    assert as_table(scene_pairs(coloured)) == {t: list(c) for t, c in sorted(TRAINING_PAIRS.items())}
 
 
 def test_names_become_template_and_colour():
