@@ -81,11 +81,13 @@ def test_an_index_row_naming_a_file_outside_the_dataset_is_refused_and_nothing_o
     root = copy_dataset(dataset, tmp_path / "ds")
     victim = tmp_path / "victim.npz"
     victim.write_bytes(b"someone else's file")  # no archive: collect would take it for a damaged record
-    (root / "escape").symlink_to(tmp_path)
+    linked = name.startswith("escape/")
+    if linked:
+        (root / "escape").symlink_to(tmp_path)
     append_jsonl(root / "episodes.jsonl", {"id": "push_button+4", "seed": 7, "task": "push_button", "variation": 4,
                                            "file": name.format(victim=victim)})
-    result = invoke("collect", root, *COLLECT, code=1)
-    one_error_line(result, "not a file inside the dataset", "refused")
+    result = invoke("collect", root, *COLLECT, code=2 if linked else 1)  # the writer refuses any link inside
+    one_error_line(result, *(["holds a link", "escape"] if linked else ["not a file inside the dataset", "refused"]))
     assert victim.read_bytes() == b"someone else's file"
     with pytest.raises(CorruptDataError, match="not a file inside"):
         list(Dataset(root).episodes())
