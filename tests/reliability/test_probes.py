@@ -253,6 +253,9 @@ def test_a_results_file_that_is_no_file_is_refused(tmp_path):
     out = tmp_path / "eval"
     out.mkdir()
     (out / "results.jsonl").symlink_to("/dev/zero")  # read as it was, it would never end
+    one_error_line(invoke(*EVALUATE, "--out", out, code=2), "holds a link", "results.jsonl")  # refused at the lock
+    (out / "results.jsonl").unlink()
+    (out / "results.jsonl").mkdir()  # no file at all
     one_error_line(invoke(*EVALUATE, "--out", out, code=1), "results.jsonl is not a regular file")
 
 
