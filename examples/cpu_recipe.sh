@@ -31,20 +31,7 @@ EVAL_EPISODES=${EVAL_EPISODES:-10}  # per variation and seed: 320 episodes a pol
 L1=push_button+0,push_button+3,push_button+4,pick_up_cup+8,pick_up_cup+9,pick_up_cup+11,slide_block_to_color_target+0,slide_block_to_color_target+1
 L2=push_button+13,push_button+15,push_button+17,pick_up_cup+10,pick_up_cup+12,pick_up_cup+13,slide_block_to_color_target+2,slide_block_to_color_target+3
 
-# each stage's start, end and seconds, appended to $OUT/wall_times.tsv (a rerun appends the stages it redoes)
-timed() {
-  local name=$1; shift
-  local started; started=$(date -u +%FT%TZ)
-  local t0=$SECONDS
-  "$@"
-  mkdir -p "$OUT"
-  [ -f "$OUT/wall_times.tsv" ] || printf 'stage\tstarted\tended\tseconds\n' > "$OUT/wall_times.tsv"
-  printf '%s\t%s\t%s\t%d\n' "$name" "$started" "$(date -u +%FT%TZ)" $((SECONDS - t0)) >> "$OUT/wall_times.tsv"
-}
-train() {  # a finished run folder is kept; an interrupted one resumes
-  local out=$1; shift
-  if [ -f "$out/model/training_state.pt" ]; then "$@" --out "$out" --resume; else "$@" --out "$out"; fi
-}
+source "$(dirname "$0")/stages.sh"  # timed, train
 evaluate() {
   local name=$1; shift
   clap evaluate --tasks "$L1,$L2" --seeds "$EVAL_SEEDS" --episodes "$EVAL_EPISODES" --image-size "$IMAGE" \

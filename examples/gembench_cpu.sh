@@ -31,19 +31,7 @@ ORACLE_EPISODES=${ORACLE_EPISODES:-5} # --planner oracle and --actor oracle, per
 
 ALL=$(python -c "from clap_core.tasks.levels import L2, L3, L4, TRAIN; print(','.join(TRAIN + L2 + L3 + L4))")
 
-timed() {  # each stage's start, end and seconds, appended to $OUT/wall_times.tsv
-  local name=$1; shift
-  local started; started=$(date -u +%FT%TZ)
-  local t0=$SECONDS
-  "$@"
-  mkdir -p "$OUT"
-  [ -f "$OUT/wall_times.tsv" ] || printf 'stage\tstarted\tended\tseconds\n' > "$OUT/wall_times.tsv"
-  printf '%s\t%s\t%s\t%d\n' "$name" "$started" "$(date -u +%FT%TZ)" $((SECONDS - t0)) >> "$OUT/wall_times.tsv"
-}
-train() {  # a finished run folder is kept; an interrupted one resumes
-  local out=$1; shift
-  if [ -f "$out/model/training_state.pt" ]; then "$@" --out "$out" --resume; else "$@" --out "$out"; fi
-}
+source "$(dirname "$0")/stages.sh"  # timed, train
 evaluate() {
   local name=$1 episodes=$2; shift 2
   clap evaluate --tasks "$ALL" --seeds "$EVAL_SEED" --episodes "$episodes" --image-size "$IMAGE" \
