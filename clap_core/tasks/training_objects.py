@@ -89,16 +89,11 @@ def training_colours() -> frozenset[str]:
 def named_pairs(level: str) -> frozenset[tuple[str, str]]:
     """The pairs a level's variations name in their instructions and plans, for the templates the training
     scenes know ("the olive cup" -> ("{} cup", "olive"))."""
-    from .registry import make_task
-
-    templates = set(TRAINING_PAIRS)
+    texts = variation_texts({"train": TRAIN, **TEST_LEVELS}[level])
     found = set()
-    for variation in {"train": TRAIN, **TEST_LEVELS}[level]:
-        task = make_task(variation)
-        texts = [*task.instructions(), *task.plan().steps]
-        for template in templates:
-            pattern = re.escape(template).replace(r"\{\}", _COLOUR.pattern)
-            found |= {(template, m.group(1)) for text in texts for m in re.finditer(pattern, text)}
+    for template in TRAINING_PAIRS:
+        pattern = re.compile(re.escape(template).replace(r"\{\}", _COLOUR.pattern))
+        found |= {(template, m.group(1)) for text in texts for m in pattern.finditer(text)}
     return frozenset(found)
 
 
@@ -108,15 +103,17 @@ def held_out_pairs() -> frozenset[tuple[str, str]]:
     return named - training_pairs()
 
 
-def training_texts() -> list[str]:
-    """The instructions and plan steps of the 31 training variations."""
+def variation_texts(variations) -> list[str]:
+    """The instructions and plan steps of `variations`."""
     from .registry import make_task
 
-    texts = []
-    for variation in TRAIN:
-        task = make_task(variation)
-        texts += [*task.instructions(), *task.plan().steps]
-    return texts
+    return [text for variation in variations
+            for task in (make_task(variation),) for text in (*task.instructions(), *task.plan().steps)]
+
+
+def training_texts() -> list[str]:
+    """The instructions and plan steps of the 31 training variations."""
+    return variation_texts(TRAIN)
 
 
 def as_table(pairs) -> dict[str, list[str]]:
