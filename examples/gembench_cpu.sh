@@ -55,15 +55,15 @@ timed train-rvt2 train "$OUT/rvt2" clap train-actor "$OUT/data" --val-data "$OUT
 wait $planner; wait $actor; wait $rvt2
 (cd "$OUT" && find planner/model actor/model rvt2/model -type f ! -name '*.tmp*' | sort | xargs sha256sum > checkpoints.sha256)
 
-# a ladder of episode counts, so that a stop at any point leaves every variation measured: CLAP and RVT-2 with
-# 2 episodes each, then extended to 5 (an evaluation folder grows: only the new episodes run), the two oracles
-# with ORACLE_EPISODES, then CLAP and RVT-2 extended to EVAL_EPISODES
-for rung in 2 5; do
-  [ "$rung" -lt "$EVAL_EPISODES" ] || break
-  timed "eval-clap-$rung" evaluate clap "$rung" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
-  timed "eval-rvt2-$rung" evaluate rvt2 "$rung" --policy rvt2 --checkpoint "$OUT/rvt2"
+# a ladder of episode counts, so that a stop at any point leaves every variation measured by all four policies:
+# each rung extends CLAP, RVT-2 and the two oracles (--planner oracle scores the actor alone, --actor oracle the
+# planner alone) to that many episodes (an evaluation folder grows: only the new episodes run), capped at
+# EVAL_EPISODES and ORACLE_EPISODES
+for rung in 2 5 10; do
+  n=$(( rung < EVAL_EPISODES ? rung : EVAL_EPISODES ))
+  oracle_n=$(( rung < ORACLE_EPISODES ? rung : ORACLE_EPISODES ))
+  timed "eval-clap-$n" evaluate clap "$n" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
+  timed "eval-rvt2-$n" evaluate rvt2 "$n" --policy rvt2 --checkpoint "$OUT/rvt2"
+  timed "eval-planner-oracle-$oracle_n" evaluate planner-oracle "$oracle_n" --policy clap --planner oracle --actor "$OUT/actor"
+  timed "eval-actor-oracle-$oracle_n" evaluate actor-oracle "$oracle_n" --policy clap --planner "$OUT/planner" --actor oracle
 done
-timed eval-planner-oracle evaluate planner-oracle "$ORACLE_EPISODES" --policy clap --planner oracle --actor "$OUT/actor"
-timed eval-actor-oracle evaluate actor-oracle "$ORACLE_EPISODES" --policy clap --planner "$OUT/planner" --actor oracle
-timed "eval-clap-$EVAL_EPISODES" evaluate clap "$EVAL_EPISODES" --policy clap --planner "$OUT/planner" --actor "$OUT/actor"
-timed "eval-rvt2-$EVAL_EPISODES" evaluate rvt2 "$EVAL_EPISODES" --policy rvt2 --checkpoint "$OUT/rvt2"

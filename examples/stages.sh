@@ -13,5 +13,5 @@ timed() {
 }
 train() {  # a finished run folder is kept; an interrupted one resumes
   local out=$1; shift
-  if [ -f "$out/model/training_state.pt" ]; then "$@" --out "$out" --resume; else "$@" --out "$out"; fi
+  if [ -d "$out/model" ]; then "$@" --out "$out" --resume; else "$@" --out "$out"; fi
 }

@@ -169,7 +169,7 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
         optimizer, lambda s: lr_factor(s, total, optim.warmup_steps, optim.min_lr_ratio))
     step = 0
     if resuming:
-        state = rd.read_state(rd.model_dir(run_dir))
+        state = rd.read_state(run_dir)
         optimizer.load_state_dict(state["optimizer"])
         scheduler.load_state_dict(state["scheduler"])
         torch.set_rng_state(state["torch_rng"])
@@ -206,14 +206,16 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
             return
         unwrapped = accelerator.unwrap_model(model)
 
-        def write(folder: Path):
+        def write_model(folder: Path):
             job.save_model(unwrapped, folder)
             write_model_card(folder, config, step, total, latest_validation)
+
+        def write_state(path: Path):
             torch.save({"optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(),
                         "torch_rng": torch.get_rng_state(),
                         "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None,
-                        "step": step}, folder / rd.STATE)
-        rd.save_checkpoint(run_dir, write)
+                        "step": step}, path)
+        rd.save_checkpoint(run_dir, write_model, write_state)
         rd.plot_curves(run_dir)
 
     def validate() -> dict:

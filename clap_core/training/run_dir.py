@@ -3,13 +3,17 @@
     RUN/config.json        kind, the resolved job config and the optimiser config; provenance: the package
                            version and git commit of the code that last started or resumed the run
     RUN/model/             the latest checkpoint: what the job's save_model wrote (config.json + safetensors, or a
-                           peft adapter) and training_state.pt (optimiser, scheduler, RNG, step) beside it
+                           peft adapter) and its model card (README.md): the folder to share, nothing else in it
+    RUN/training_state.pt  the optimiser, scheduler, RNG and step of that checkpoint, for --resume (beside the model,
+                           as LeRobot keeps training_state/ beside pretrained_model/, so that sharing the model does
+                           not ship it); folders written before kept it inside model/, and still resume
     RUN/metrics.jsonl      one JSON line per logged step and per validation
     RUN/curves.png         loss, learning rate and validation metrics against steps
 
-A checkpoint is written whole into RUN/.model.tmp and swapped in by renames; a run killed mid-swap leaves the
-previous checkpoint in RUN/.model.old, which `recover` puts back. So RUN/model either loads as one consistent
-checkpoint or does not exist. Only the training run that holds the folder's lock (clap_core.folder_lock)
+A checkpoint is written whole into RUN/.model.tmp (its state into RUN/.training_state.tmp.pt) and swapped in by
+renames, the model first; a run killed mid-swap leaves the previous checkpoint in RUN/.model.old, which `recover`
+puts back, or, once the new model is in, finishes the swap with the new state. So RUN/model either loads as one
+consistent checkpoint with its state or does not exist. Only the training run that holds the folder's lock (clap_core.folder_lock)
 recovers; readers (rollout, evaluate, a planner or actor loaded for inference) change nothing in the folder:
 they read RUN/model, or RUN/.model.old while a swap is under way.
 
@@ -33,15 +37,19 @@ from ..validation import check_output_dir
 
 CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
 PROVENANCE = "provenance"  # config.json's record of the code that wrote it: no setting, so a resume may differ in it
-_TMP, _OLD = ".model.tmp", ".model.old"
+_TMP, _OLD, _STATE_TMP = ".model.tmp", ".model.old", ".training_state.tmp.pt"
 
 
 def recover(run_dir: Path) -> None:
-    """Undo an interrupted checkpoint swap: the old checkpoint comes back, a partial new one is dropped.
-    For the holder of the folder's lock only."""
+    """Settle an interrupted checkpoint swap. Before the new model came in (RUN/.model.tmp still there) the old
+    checkpoint comes back and the new one is dropped; after it, the new state (written whole before the swap
+    began) follows it. For the holder of the folder's lock only."""
     run_dir = Path(run_dir)
     if not (run_dir / MODEL).exists() and (run_dir / _OLD).exists():
         os.replace(run_dir / _OLD, run_dir / MODEL)
+    elif not (run_dir / _TMP).exists() and (run_dir / _STATE_TMP).exists():
+        os.replace(run_dir / _STATE_TMP, run_dir / STATE)
+    (run_dir / _STATE_TMP).unlink(missing_ok=True)
     for leftover in (_TMP, _OLD):
         if (run_dir / leftover).exists():
             shutil.rmtree(run_dir / leftover)
@@ -59,12 +67,14 @@ def model_dir(run_dir: Path | str) -> Path:
                      "`clap finetune-planner` or `clap train-actor`?")
 
 
-def read_state(folder: Path) -> dict:
-    """A checkpoint's training_state.pt (optimiser, scheduler, RNG, step), loaded without unpickling code:
-    anything else in it is refused, and a damaged file is a CorruptDataError naming it."""
+def read_state(run_dir: Path) -> dict:
+    """A run's training_state.pt (optimiser, scheduler, RNG, step), loaded without unpickling code: anything else
+    in it is refused, and a damaged file is a CorruptDataError naming it."""
     import torch
 
-    path = Path(folder) / STATE
+    path = Path(run_dir) / STATE
+    if not path.is_file() and (model_dir(run_dir) / STATE).is_file():  # a folder written before the state moved out
+        path = model_dir(run_dir) / STATE
     if not path.is_file():
         raise CorruptDataError(f"{path} is missing: the checkpoint cannot be resumed")
     try:
@@ -120,21 +130,25 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
     return has_checkpoint and resume
 
 
-def save_checkpoint(run_dir: Path, write) -> None:
-    """`write(folder)` fills a fresh folder; it then replaces RUN/model as one unit."""
-    tmp, old, final = run_dir / _TMP, run_dir / _OLD, run_dir / MODEL
+def save_checkpoint(run_dir: Path, write_model, write_state) -> None:
+    """`write_model(folder)` fills a fresh folder and `write_state(path)` the training state's file; together they
+    replace RUN/model and RUN/training_state.pt as one unit (see `recover`)."""
+    tmp, old, final, state_tmp = run_dir / _TMP, run_dir / _OLD, run_dir / MODEL, run_dir / _STATE_TMP
     with writing(final):
         try:
             if tmp.exists():
                 shutil.rmtree(tmp)
             tmp.mkdir(parents=True)
-            write(tmp)
-        except OSError:
-            shutil.rmtree(tmp, ignore_errors=True)  # a full disk: the previous checkpoint stays as it was
+            write_model(tmp)
+            write_state(state_tmp)
+        except OSError:  # a full disk: the previous checkpoint stays as it was
+            state_tmp.unlink(missing_ok=True)  # first: a new state without .model.tmp would mean "swap done"
+            shutil.rmtree(tmp, ignore_errors=True)
             raise
         if final.exists():
             os.replace(final, old)
         os.replace(tmp, final)
+        os.replace(state_tmp, run_dir / STATE)
         if old.exists():
             shutil.rmtree(old)
 

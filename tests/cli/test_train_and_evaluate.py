@@ -56,7 +56,7 @@ def test_training_commands_write_run_folders(runs, two_task_dataset):
     for name, kind in (("planner", "planner"), ("actor", "actor"), ("rvt2", "rvt2")):
         config = json.loads((runs / name / "config.json").read_text())
         assert config["optim"]["steps"] == 2 and config["job"]["data_dir"] == str(two_task_dataset)
-        assert (runs / name / "model" / "training_state.pt").exists() and (runs / name / "curves.png").exists()
+        assert (runs / name / "training_state.pt").exists() and not (runs / name / "model" / "training_state.pt").exists() and (runs / name / "curves.png").exists()
         assert [r["step"] for r in map(json.loads, (runs / name / "metrics.jsonl").read_text().splitlines())
                 if "loss" in r] == [1, 2]
     assert json.loads((runs / "rvt2" / "config.json").read_text())["job"]["baseline"] == "rvt2"

@@ -6,6 +6,8 @@ import dataclasses
 import importlib.util
 import json
 import os
+import re
+import unittest.mock
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +98,8 @@ def test_training_lowers_the_loss_and_writes_the_run_folder(tmp_path):
     losses = [r["loss"] for r in rows if "loss" in r]
     assert len(losses) == 40 and sum(losses[-5:]) < 0.2 * sum(losses[:5])
     assert "val/mae" in last and last["val/mae"] < 0.5
-    assert (run / "model" / "model.safetensors").exists() and (run / "model" / rd.STATE).exists()
+    assert (run / "model" / "model.safetensors").exists() and (run / rd.STATE).exists()
+    assert not (run / "model" / rd.STATE).exists()  # the model folder is the one to share: no optimiser state
     assert (run / "curves.png").stat().st_size > 1000
     config = json.loads((run / "config.json").read_text())
     assert config["kind"] == "line" and config["optim"]["steps"] == 40 and config["provenance"] == provenance()
@@ -201,8 +204,48 @@ def test_an_interrupted_checkpoint_swap_is_read_as_is_and_recovered_by_the_resum
     assert rd.model_dir(run) == run / ".model.old"
     assert (run / ".model.tmp").is_dir() and not (run / "model").exists()
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)  # the writer recovers the swap
-    assert (run / "model" / "model.safetensors").exists() and rd.read_state(run / "model")["step"] == 2
+    assert (run / "model" / "model.safetensors").exists() and rd.read_state(run)["step"] == 2
     assert not (run / ".model.tmp").exists() and not (run / ".model.old").exists()
+
+
+def _step_of_the_model(run: Path) -> int:
+    return int(re.search(r"for (\d+) of \d+ optimiser steps", (run / "model" / "README.md").read_text())[1])
+
+
+def test_a_run_killed_after_the_new_model_came_in_resumes_with_that_model_and_its_own_state(tmp_path):
+    run = tmp_path / "run"
+
+    def killed_between_the_model_and_its_state(original):
+        def replace(src, dst):
+            if Path(src).name == ".training_state.tmp.pt" and (run / rd.STATE).exists():
+                raise Kill  # the second checkpoint's (step 8) model is in, its state not yet
+            original(src, dst)
+        return replace
+
+    with unittest.mock.patch.object(rd.os, "replace", killed_between_the_model_and_its_state(os.replace)):
+        with pytest.raises(Kill):
+            train(LineJob(), run, OPTIM)
+    assert _step_of_the_model(run) == 8 and rd.read_state(run)["step"] == 4 and (run / ".training_state.tmp.pt").exists()
+    train(LineJob(), run, OPTIM, resume=True)  # recover finishes the swap: the state of step 8 follows its model
+    resumed = [r["loss"] for r in read_metrics(run) if "loss" in r]
+    whole = tmp_path / "whole"
+    train(LineJob(), whole, OPTIM)
+    assert resumed == [r["loss"] for r in read_metrics(whole) if "loss" in r]  # as if never interrupted
+    assert not (run / ".training_state.tmp.pt").exists() and rd.read_state(run)["step"] == 12
+
+
+def test_a_run_folder_that_kept_its_state_inside_the_model_still_resumes_and_moves_it_out(tmp_path):
+    old_layout, new_layout = tmp_path / "old", tmp_path / "new"
+    for run in (old_layout, new_layout):
+        train(LineJob(), run, dataclasses.replace(OPTIM, steps=6))
+    os.replace(old_layout / rd.STATE, old_layout / "model" / rd.STATE)  # the layout of folders written before
+    for run in (old_layout, new_layout):
+        train(LineJob(), run, OPTIM, resume=True)
+    def learnt(run):  # everything but the timings
+        return [{k: v for k, v in r.items() if k != "samples_per_s"} for r in read_metrics(run)]
+    assert learnt(old_layout) == learnt(new_layout)
+    run = old_layout
+    assert (run / rd.STATE).exists() and not (run / "model" / rd.STATE).exists()
 
 
 def test_warmup_then_cosine_schedule():
@@ -306,7 +349,7 @@ class WritesAFile:
 def test_resume_refuses_a_training_state_that_would_run_code_and_nothing_is_written(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
-    state, payload = run / "model" / rd.STATE, tmp_path / "written-by-the-payload"
+    state, payload = run / rd.STATE, tmp_path / "written-by-the-payload"
     torch.save({"optimizer": WritesAFile(payload), "scheduler": {}, "torch_rng": torch.get_rng_state(), "step": 1}, state)
     torch.load(state, weights_only=False)  # the probe bites: plain unpickling runs it
     assert payload.exists()
@@ -321,7 +364,7 @@ def test_resume_refuses_a_training_state_that_would_run_code_and_nothing_is_writ
 def test_a_corrupt_training_state_is_a_corrupt_data_error_naming_it(tmp_path):
     run = tmp_path / "run"
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2))
-    state = run / "model" / rd.STATE
+    state = run / rd.STATE
     state.write_bytes(state.read_bytes()[:100])  # truncated, as by a full disk
     with pytest.raises(CorruptDataError, match=f"{state} is corrupt or truncated"):
         train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
