@@ -292,8 +292,8 @@ def export(
         for _ in written:
             progress.update(bar, advance=1)
     info = json.loads((out / "meta" / "info.json").read_text())
-    console.print(f"{out}: LeRobot dataset {info['codebase_version']}, {info['total_episodes']} episodes, "
-                  f"{info['total_frames']} frames, {info['total_tasks']} tasks", soft_wrap=True)
+    console.print(Text(f"{out}: LeRobot dataset {info['codebase_version']}, {info['total_episodes']} episodes, "
+                       f"{info['total_frames']} frames, {info['total_tasks']} tasks"), soft_wrap=True)
 
 
 app.command("finetune-planner")(user_errors(train_commands.finetune_planner))

@@ -16,7 +16,7 @@ from ..errors import SceneError, UsageError
 from ..folder_lock import FolderLock
 from ..parallel import run_jobs
 from ..provenance import provenance
-from ..sim.cameras import CAMERA_NAMES, CameraConfig
+from ..sim.cameras import CAMERA_NAMES, IMAGE_SIZES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import select_variations
@@ -66,8 +66,7 @@ class CollectConfig:
             check_at_least(name, getattr(self, name), low)
         if self.library_scenes and (self.object_scenes or self.tasks):
             raise UsageError("library_scenes records the object library's own scenes: it takes no tasks and no object_scenes")
-        if not 16 <= self.image_size <= 1024:
-            raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
+        check_at_least("image_size", self.image_size, IMAGE_SIZES.start, IMAGE_SIZES.stop - 1)
         check_ray(self.ray, self.workers)
 
 

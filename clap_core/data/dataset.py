@@ -16,10 +16,10 @@ from pathlib import Path
 from typing import Iterator
 
 from ..errors import CorruptDataError, UsageError
-from ..sim.cameras import CAMERA_NAMES
+from ..sim.cameras import CAMERA_NAMES, IMAGE_SIZES
 from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic, write_jsonl_atomic
 from .archive import FORMAT_VERSION, read_archive
-from .episode import Episode, episode_filename, read_episode
+from .episode import Episode, Layout, episode_filename, read_episode
 from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
 
 META, FAILED = "meta.json", "failed.jsonl"
@@ -83,12 +83,18 @@ class Dataset:
             raise CorruptDataError(f"{path}: \"configs\" is not an object of collection configs")
         for kind, config in configs.items():  # what the cameras of every later reader are built from
             size, cameras = config.get("image_size"), config.get("cameras")
-            if isinstance(size, bool) or not isinstance(size, int) or not 16 <= size <= 1024:
-                raise CorruptDataError(f"{path}: {kind}'s image_size must be a whole number of pixels in 16..1024, "
-                                       f"got {size!r}")
+            if isinstance(size, bool) or not isinstance(size, int) or size not in IMAGE_SIZES:
+                raise CorruptDataError(f"{path}: {kind}'s image_size must be a whole number of pixels in "
+                                       f"{IMAGE_SIZES.start}..{IMAGE_SIZES.stop - 1}, got {size!r}")
             if cameras is not None and (not isinstance(cameras, list) or not set(cameras) <= set(CAMERA_NAMES)):
                 raise CorruptDataError(f"{path}: {kind}'s cameras must be among {', '.join(CAMERA_NAMES)}, got {cameras!r}")
         return meta
+
+    def layout(self, kind: str = "episodes") -> Layout:
+        """What every record's observations hold, by meta.json: what its files are checked against."""
+        config = self.meta()["configs"].get(kind, {})
+        cameras = config.get("cameras")
+        return Layout(len(cameras) if cameras else Layout.cameras, config.get("image_size", Layout.size))
 
     def index(self, kind: str = "episodes") -> list[dict]:
         """The index rows of `kind`, each checked to name a file inside the dataset (see `path`)."""
@@ -182,11 +188,11 @@ class Dataset:
         return len(self.index())
 
     def episodes(self) -> Iterator[Episode]:
-        self.meta()
+        layout = self.layout()
         for row in self.index():
-            yield read_episode(self.path(row))
+            yield read_episode(self.path(row), layout=layout)
 
     def object_scenes(self) -> Iterator[ObjectScene]:
-        self.meta()
+        layout = self.layout("object_scenes")
         for row in self.index("object_scenes"):
-            yield read_object_scene(self.path(row))
+            yield read_object_scene(self.path(row), layout=layout)

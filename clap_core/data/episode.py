@@ -14,14 +14,54 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from typing_extensions import TypedDict
 
 from ..errors import CorruptDataError
 from ..sim.action import Action
+from ..sim.cameras import CAMERA_NAMES, IMAGE_SIZES
+from ..sim.robot import ARM_JOINTS
 from ..tasks.base import Keyframe
 from ..tasks.env import Observation
-from .archive import read_archive, write_archive
+from ..validation import MAX_COUNT
+from .archive import Spec, read_archive, strict, write_archive
 
 CAMERA_FIELDS = ("rgb", "depth", "object_id", "link_id", "intrinsics", "extrinsics")
+COUNTS = range(1, MAX_COUNT + 1)  # observations, keyframes: bounded only so that a forged header allocates nothing
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The cameras and image size every observation of a dataset holds, as its meta.json says; the defaults
+    bound a file read without its dataset to the sizes any dataset may have."""
+
+    cameras: int | range = range(1, len(CAMERA_NAMES) + 1)
+    size: int | range = IMAGE_SIZES
+
+    def observation(self, name: str) -> Spec | None:
+        """The layout of one observation's field `name` (None: no such field)."""
+        c, s = self.cameras, self.size
+        return {"rgb": ((c, s, s, 3), "u"), "depth": ((c, s, s), "f"), "object_id": ((c, s, s), "iu"),
+                "link_id": ((c, s, s), "iu"), "intrinsics": ((c, 3, 3), "f"), "extrinsics": ((c, 4, 4), "f"),
+                "gripper_pose": ((7,), "f"), "gripper_open": ((), "b"), "joints": ((len(ARM_JOINTS),), "f")}.get(name)
+
+    def episode_member(self, name: str) -> Spec | None:
+        if name.startswith("obs/"):
+            return self.observation(name.split("/")[1])
+        return {"obs_action": ((COUNTS,), "iu"), "obs_is_keyframe": ((COUNTS,), "b"),
+                "actions": ((COUNTS, 9), "f")}.get(name)  # Action.to_array's 9 numbers
+
+
+class _EpisodeHeader(TypedDict):
+    task: str
+    variation: int
+    seed: int
+    instruction: str
+    plan: list[list[str]]
+    cameras: list[str]
+    steps: list[str]
+    objects: list[dict[str, tuple[float, float, float]]]
+    subtasks: list[int]
+    extra: dict
 
 
 @dataclass
@@ -81,30 +121,57 @@ def write_episode(path: Path, episode: Episode) -> None:
     write_archive(path, arrays, meta)
 
 
-def read_episode(path: Path, with_observations: bool = True) -> Episode:
+def _inconsistency(arrays: dict[str, np.ndarray], meta: dict) -> str | None:
+    """What of an episode's keyframes and observation index does not fit together (None if all does)."""
+    if any(name not in arrays for name in ("actions", "obs_action", "obs_is_keyframe")):
+        return "lacks its actions or observation index"
+    keyframes, index = len(arrays["actions"]), arrays["obs_action"]
+    if not np.isfinite(arrays["actions"]).all():
+        return "holds an action that is not a finite number"
+    if any(len(meta[name]) != keyframes for name in ("steps", "objects", "subtasks")):
+        return f"has {keyframes} actions but not as many steps, objects and sub-tasks"
+    if len(arrays["obs_is_keyframe"]) != len(index):
+        return "has observation flags and indices of different lengths"
+    if index.min() < 0 or index.max() >= keyframes:
+        return f"pairs an observation with an action outside 0..{keyframes - 1}"
+    if set(index[arrays["obs_is_keyframe"].astype(bool)].tolist()) != set(range(keyframes)):
+        return "has an action without its keyframe observation"
+    if any(not 0 <= sub < len(meta["plan"]) for sub in meta["subtasks"]):
+        return f"names a sub-task outside its plan's {len(meta['plan'])}"
+    return None
+
+
+def read_episode(path: Path, with_observations: bool = True, layout: Layout = Layout()) -> Episode:
     """Read and validate one episode file (without its observations if not needed: they are most of its
-    size); any damage is reported as CorruptDataError naming the file."""
-    arrays, meta = read_archive(path, "episode", None if with_observations else lambda k: not k.startswith("obs/"))
+    size) against its dataset's `layout`; any damage is reported as CorruptDataError naming the file."""
+    arrays, meta = read_archive(path, "episode", None if with_observations else lambda k: not k.startswith("obs/"),
+                                layout.episode_member, strict(_EpisodeHeader))
+    problem = _inconsistency(arrays, meta)
+    if problem:
+        raise CorruptDataError(f"episode file {path} is damaged or forged: it {problem}")
     try:
         fields: dict[str, list] = {}
         for key in sorted(k for k in arrays if k.startswith("obs/")):
             fields.setdefault(key.split("/")[1], []).append(arrays[key])
         observations = {name: np.stack(values) for name, values in fields.items()}
+        if observations and any(len(v) != len(arrays["obs_action"]) for v in observations.values()):
+            raise ValueError("not every field has one value per observation")
         keyframes = [
             Keyframe(Action.from_array(a), step, {k: tuple(v) for k, v in objs.items()}, sub)
             for a, step, objs, sub in zip(arrays["actions"], meta["steps"], meta["objects"], meta["subtasks"])
         ]
-        return Episode(meta["task"], meta["variation"], meta["seed"], meta["instruction"], meta["plan"],
-                       tuple(meta["cameras"]), observations, arrays["obs_action"], arrays["obs_is_keyframe"],
-                       keyframes, meta["extra"])
-    except (KeyError, ValueError) as e:
-        raise CorruptDataError(f"episode file {path} lacks a field ({type(e).__name__}: {e})") from None
+    except ValueError as e:
+        raise CorruptDataError(f"episode file {path} is damaged or forged: {e}") from None
+    return Episode(meta["task"], meta["variation"], meta["seed"], meta["instruction"], meta["plan"],
+                   tuple(meta["cameras"]), observations, arrays["obs_action"], arrays["obs_is_keyframe"],
+                   keyframes, meta["extra"])
 
 
-def read_observation(path: Path, index: int) -> dict[str, np.ndarray]:
+def read_observation(path: Path, index: int, layout: Layout = Layout()) -> dict[str, np.ndarray]:
     """One observation of an episode file, decompressing nothing else."""
     suffix = f"/{index:05d}"
-    arrays, _ = read_archive(path, "episode", lambda k: k.startswith("obs/") and k.endswith(suffix))
+    arrays, _ = read_archive(path, "episode", lambda k: k.startswith("obs/") and k.endswith(suffix),
+                             layout.episode_member)
     if not arrays:
         raise CorruptDataError(f"episode file {path} has no observation {index}")
     return {key.split("/")[1]: value for key, value in arrays.items()}

@@ -216,6 +216,7 @@ def export_lerobot(data_dir: Path | str, out_dir: Path | str) -> tuple[int, Iter
 
 def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas, pa, pq, imageio) -> Iterator[int]:
     video_keys = [f"observation.images.{c}" for c in cameras]
+    layout = dataset.layout()
     tasks: dict[str, int] = {}
     features = None
     schema = None  # the first episode's table's: every later one is cast to it
@@ -227,7 +228,7 @@ def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas
     total = 0
     try:
         for episode_index, row in enumerate(rows):
-            episode = read_episode(dataset.root / row["file"])
+            episode = read_episode(dataset.root / row["file"], layout=layout)
             task_index = tasks.setdefault(episode.instruction, len(tasks))
             columns = episode_frames(episode, episode_index, total, task_index)
             n = len(columns["index"])

@@ -22,11 +22,12 @@ class ObjectPositionDataset(torch.utils.data.Dataset):
     def __init__(self, root: Path | str, geometry: ViewGeometry | None = None, cache: Path | str | None = None,
                  files: Iterable[str] | None = None):
         self.dataset, self.rows = Dataset.open(root, "object_scenes")
+        self.layout = self.dataset.layout("object_scenes")
         self.geometry = geometry or ViewGeometry()
         if files is not None:
             chosen = set(files)
             self.rows = [row for row in self.rows if row["file"] in chosen]
-        self.scenes = [read_object_scene(self.dataset.root / row["file"], with_observation=False) for row in self.rows]
+        self.scenes = [read_object_scene(self.dataset.root / row["file"], False, self.layout) for row in self.rows]
         self.cache = None if cache is None else ViewCache(cache, {
             "samples": "object_positions", "geometry": config_dict(self.geometry),
             "records": records_key(self.dataset.root, self.rows)})
@@ -38,7 +39,7 @@ class ObjectPositionDataset(torch.utils.data.Dataset):
         scene = self.scenes[index]
         views = self.cache.load(index, 0) if self.cache is not None else None
         if views is None:
-            obs = read_object_scene(self.dataset.root / self.rows[index]["file"]).observation
+            obs = read_object_scene(self.dataset.root / self.rows[index]["file"], layout=self.layout).observation
             cloud = fuse(obs["rgb"], obs["depth"], obs["intrinsics"], obs["extrinsics"], self.geometry.bounds)
             views = {"views": render_views(cloud.points, cloud.colors, self.geometry)}
             if self.cache is not None:

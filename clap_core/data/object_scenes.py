@@ -11,12 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as pb
+from typing_extensions import TypedDict
 
 from ..sim.robot import BASE_POSITION
 from ..sim.transforms import quat_from_yaw
 from ..tasks.env import TaskEnv
-from .archive import read_archive, write_archive
-from .episode import stack_observations
+from .archive import read_archive, strict, write_archive
+from .episode import Layout, stack_observations
 
 TABLE_REGION = ((-0.10, -0.45), (0.75, 0.45))  # where moved objects must stay, x-y
 ROBOT_CLEARANCE = 0.25  # m from the robot base
@@ -109,9 +110,21 @@ def write_object_scene(path, scene: ObjectScene) -> None:
     write_archive(path, {f"obs/{k}": v for k, v in scene.observation.items()}, meta)
 
 
-def read_object_scene(path, with_observation: bool = True) -> ObjectScene:
-    """with_observation=False: the metadata only (objects and their positions), nothing decompressed."""
-    arrays, meta = read_archive(path, "object scene", None if with_observation else (lambda name: False))
+class _SceneHeader(TypedDict):
+    task: str
+    variation: int
+    seed: int
+    cameras: list[str]
+    objects: dict[str, tuple[float, float, float]]
+    transform: dict
+
+
+def read_object_scene(path, with_observation: bool = True, layout: Layout = Layout()) -> ObjectScene:
+    """with_observation=False: the metadata only (objects and their positions), nothing decompressed; each
+    field checked against its dataset's `layout` before it is."""
+    arrays, meta = read_archive(path, "object scene", None if with_observation else (lambda name: False),
+                                lambda name: layout.observation(name[4:]) if name.startswith("obs/") else None,
+                                strict(_SceneHeader))
     return ObjectScene(meta["task"], meta["variation"], meta["seed"], tuple(meta["cameras"]),
                        {k[4:]: v for k, v in arrays.items() if k.startswith("obs/")},
                        {k: tuple(v) for k, v in meta["objects"].items()}, meta["transform"])

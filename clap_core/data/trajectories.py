@@ -82,6 +82,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
     def __init__(self, root: Path | str, config: TrajectoryConfig = TrajectoryConfig(), cache: Path | str | None = None,
                  files: Iterable[str] | None = None):
         self.dataset, rows = Dataset.open(root, "episodes")
+        self.layout = self.dataset.layout()
         self.config, self.epoch = config, 0
         self.refs: list[_Ref] = []
         self.episodes: dict[str, Episode] = {}
@@ -90,7 +91,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
             rows = [row for row in rows if row["file"] in chosen]
         for row in rows:
             # metadata only (keyframes, plan: small), kept for every episode; observations are read one by one
-            episode = self.episodes[row["file"]] = read_episode(self.dataset.root / row["file"], with_observations=False)
+            episode = self.episodes[row["file"]] = read_episode(self.dataset.root / row["file"], False, self.layout)
             followups_seen: dict[int, int] = {}
             for i, (k, is_key) in enumerate(zip(episode.obs_action, episode.obs_is_keyframe)):
                 if not is_key:
@@ -176,7 +177,7 @@ class TrajectoryDataset(torch.utils.data.Dataset):
         """What the sample takes from its observation (the part a view cache stores): full and zoomed
         views and the gripper state, moved by the augmentation."""
         geometry = self.config.geometry
-        obs = read_observation(self.dataset.root / ref.file, ref.observation)
+        obs = read_observation(self.dataset.root / ref.file, ref.observation, self.layout)
         # As RVT-2: the whole cloud is moved, then the renderers crop it to the box. Cropped before the move,
         # the rotated box would have empty wedges where the scene outside the box belonged.
         bounds = geometry.bounds if transform is None else None

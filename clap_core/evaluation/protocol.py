@@ -34,7 +34,7 @@ from ..policy.base import Policy
 from ..planner.decoding import check_decoding
 from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size,
                                served_options)
-from ..sim.cameras import CameraConfig
+from ..sim.cameras import IMAGE_SIZES, CameraConfig
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import level_of, select_variations
 from ..parallel import run_jobs
@@ -84,8 +84,8 @@ class EvalConfig:
             raise UsageError(f"unknown policy {self.policy!r}; available: {', '.join(POLICIES)}")
         for name, low in (("episodes", 1), ("max_steps", 1), ("workers", 1), ("videos", 0)):
             check_at_least(name, getattr(self, name), low)
-        if self.image_size is not None and not 16 <= self.image_size <= 1024:
-            raise UsageError(f"image_size must be between 16 and 1024, got {self.image_size}")
+        if self.image_size is not None:
+            check_at_least("image_size", self.image_size, IMAGE_SIZES.start, IMAGE_SIZES.stop - 1)
         for name in ("planner", "actor", "checkpoint"):  # run folders recorded relative under the working directory
             value = getattr(self, name)
             if value is not None:

@@ -25,6 +25,7 @@ from .robot import HAND_LINK
 from .world import World
 
 CAMERA_NAMES = ("front", "left_shoulder", "right_shoulder", "wrist")
+IMAGE_SIZES = range(16, 1025)  # px a side a dataset's or an evaluation's cameras may have
 NEAR, FAR = 0.01, 4.0
 
 # Where each renderer samples pixel (j, i), as (j, i) + offset in the ideal pinhole image (principal point

@@ -72,7 +72,7 @@ BAD_INVOCATIONS = [
     (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--workers", "0"], 2, "workers must be an integer >= 1"),
     (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--episodes-per-variation", "0"], 2,
      "episodes_per_variation must be an integer >= 1"),
-    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--image-size", "8"], 2, "image_size must be between"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--image-size", "8"], 2, "image_size must be an integer >= 16"),
     (["collect", "{tmp}/ds", "--config", "{tmp}/missing.yaml"], 2, "does not exist"),
     (["collect", "{tmp}/ds", "--config", "{yaml_unknown}"], 2, "unknown config field(s) bogus"),
     (["collect", "{tmp}/ds", "--config", "{yaml_seed}"], 2, "seed must be >= 0"),

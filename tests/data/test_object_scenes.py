@@ -84,3 +84,27 @@ def test_library_scenes_name_objects_in_training_pairings_only_and_show_no_task(
 def test_library_scenes_take_no_tasks():
     with pytest.raises(UsageError, match="library_scenes"):
         CollectConfig(library_scenes=2, tasks=("push_button+0",))
+
+
+@pytest.mark.parametrize("change, message", [({"objects": None}, "header field objects is None"),
+                                             ({"objects": {"block": [0.1, "0.2", 0.8]}}, "header field objects.block.1"),
+                                             ({"seed": "5"}, "header field seed is '5'")])
+def test_a_scene_file_with_a_forged_header_is_refused_naming_it(env, tmp_path, change, message):
+    import json
+    import re
+
+    from clap_core.data.archive import FORMAT_VERSION
+    from clap_core.data.object_scenes import read_object_scene, write_object_scene
+    from clap_core.errors import CorruptDataError
+
+    scene = record_object_scene(env, 3)
+    path = tmp_path / "scene.npz"
+    write_object_scene(path, scene)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    header = json.loads(bytes(arrays["meta"]).decode()) | change
+    assert header["format_version"] == FORMAT_VERSION
+    arrays["meta"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+    np.savez_compressed(path, **arrays)
+    with pytest.raises(CorruptDataError, match=re.escape(f"object scene file {path} is damaged or forged: {message}")):
+        read_object_scene(path, with_observation=False)

@@ -11,10 +11,13 @@ the end-to-end tests in tests/cli/test_train_and_evaluate.py, the training-state
   rich markup                "[/]" in the task text and in the video path
   links inside a folder      a linked .clap.lock, results.jsonl, episodes/ or videos/ (issue 29)
   another command's folder   a training run's --out over an evaluation, an evaluation over a dataset
+  forged files               npz members whose header claims 10^13 elements, a wrong shape or dtype, indices out
+                             of range, null header fields; checkpoint configs with text, lists or absurd sizes
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import resource
@@ -22,9 +25,11 @@ import shutil
 import signal
 import threading
 import time
+import zipfile
 from pathlib import Path
 
 import imageio.v2 as imageio
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -409,3 +414,56 @@ def test_a_forged_results_line_is_one_error_line_before_any_episode_runs(tmp_pat
     (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     one_error_line(invoke(*EVALUATE, "--seeds", "200,300", "--out", out, code=1), message, "results.jsonl row 1")
     assert len(read_jsonl(out / "results.jsonl")) == 2  # nothing ran, nothing appended
+
+
+def npy(array: np.ndarray, shape: tuple | None = None) -> bytes:
+    """An archive member's bytes: `array` as .npy, its header claiming `shape` when given (a forged header)."""
+    buffer = io.BytesIO()
+    if shape is None:
+        np.save(buffer, array)
+    else:
+        np.lib.format.write_array_header_1_0(buffer, {"descr": np.lib.format.dtype_to_descr(array.dtype),
+                                                      "fortran_order": False, "shape": shape})
+        buffer.write(array.tobytes())
+    return buffer.getvalue()
+
+
+def forge_member(path: Path, name: str, forge) -> None:
+    """Rewrite member `name` of the npz at `path` with forge(its array) -> .npy bytes."""
+    with zipfile.ZipFile(path) as archive:
+        members = {n: archive.read(n) for n in archive.namelist()}
+        with archive.open(f"{name}.npy") as f:
+            original = np.lib.format.read_array(f)
+    members[f"{name}.npy"] = forge(original)
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as archive:
+        for member, data in members.items():
+            archive.writestr(member, data)
+
+
+def forged_header(change: dict):
+    def forge(meta: np.ndarray) -> bytes:
+        header = json.loads(bytes(meta).decode()) | change
+        return npy(np.frombuffer(json.dumps(header).encode(), dtype=np.uint8))
+    return forge
+
+
+@pytest.mark.parametrize("name, forge, message", [
+    ("obs/rgb/00001", lambda a: npy(a.reshape(-1)[:64], shape=(10**13,)), "claims shape (10000000000000,)"),
+    ("obs/depth/00000", lambda a: npy(a[:, :16, :16]), "has shape (4, 16, 16), expected (4, 32, 32)"),
+    ("obs/joints/00000", lambda a: npy(a.astype(np.complex64)), "has dtype complex64, expected floats"),
+    ("obs_action", lambda a: npy(np.where(a == a.max(), 7, a).astype(a.dtype)), "with an action outside 0..1"),
+    ("meta", forged_header({"steps": None}), "header field steps is None"),
+    ("meta", forged_header({"subtasks": [0, 3]}), "names a sub-task outside its plan"),
+])
+def test_a_forged_episode_member_is_one_error_line_naming_the_file(tmp_path, dataset, name, forge, message):
+    root = copy_dataset(dataset, tmp_path / "ds")
+    episode = root / Dataset(root).index()[1]["file"]
+    forge_member(episode, name, forge)
+    one_error_line(invoke("export", root, tmp_path / "out", code=1), f"episode file {episode}", message)
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_export_to_a_path_with_brackets_prints_it_as_it_is(tmp_path, dataset):
+    out = tmp_path / "a[b]" / "[red]x[/]"
+    result = invoke("export", dataset, out)
+    assert f"{out}: LeRobot dataset" in result.stdout.replace("\n", "")
