@@ -120,8 +120,10 @@ class MotionPlanner:
             seeds.append(np.clip(np.asarray(HOME) + self.rng.normal(0, 0.5, 7), lo, hi))
         return seeds
 
-    def plan(self, action: Action) -> tuple[list[np.ndarray] | None, str]:
-        """A joint path from the current configuration to the action's pose, or None and the reason."""
+    def plan(self, action: Action, shortcut: bool = True) -> tuple[list[np.ndarray] | None, str]:
+        """A joint path from the current configuration to the action's pose, or None and the reason. Without
+        `shortcut`, an RRT-Connect path is left as found: for a feasibility check, which reads only whether
+        there is a path and where it ends (the shortcuts' random draws then go untaken)."""
         start = self.robot.joints()
         saved_attached = None
         att = self.robot.attachment
@@ -147,10 +149,10 @@ class MotionPlanner:
                 staged += [(departure, None), (None, arrival)]
             for head, tail in staged:
                 head, tail = head or [start], tail or [goal]
-                middle = self._joint_path(head[-1], tail[0], obstacles)
+                middle = self._joint_path(head[-1], tail[0], obstacles, shortcut)
                 if middle is not None:
                     return head + middle[1:-1] + tail, ""
-            path = self._joint_path(start, goal, obstacles)
+            path = self._joint_path(start, goal, obstacles, shortcut)
             if path is None:
                 return None, "no_path: RRT-Connect found no collision-free path"
             return path, ""
@@ -159,11 +161,11 @@ class MotionPlanner:
             if saved_attached is not None:
                 pb.resetBasePositionAndOrientation(att.body, *saved_attached, physicsClientId=self.world.client)
 
-    def _joint_path(self, start, goal, obstacles) -> list[np.ndarray] | None:
+    def _joint_path(self, start, goal, obstacles, shortcut: bool) -> list[np.ndarray] | None:
         if self._segment_free(start, goal, obstacles):
             return [start, goal]
         path = self._rrt_connect(start, goal, obstacles)
-        return None if path is None else self._shortcut(path, obstacles)
+        return path if path is None or not shortcut else self._shortcut(path, obstacles)
 
     def _near_obstacle(self, obstacles, reach: float) -> bool:
         """Whether the hand, a finger or a held object, at the configuration last teleported to, is within

@@ -20,6 +20,7 @@ from functools import partial
 from typing import ClassVar
 
 import numpy as np
+import pybullet as pb
 
 from ..sim.action import Action
 from ..sim.assets.door import Door, DoorParams, load_door
@@ -66,6 +67,7 @@ class DoorTask(Task):
     initial_angle: ClassVar[tuple[float, float]] = (0.0, 0.0)  # how far the leaf starts open, rad
     swing_to: ClassVar[float]  # where the expert carries the leaf, rad
     door: Door
+    _cached_lever_plan: tuple | None = None  # (door, its _lever_plan_state, _best_lever_plan's answer)
 
     def build(self, env, rng):
         def load():
@@ -106,24 +108,56 @@ class DoorTask(Task):
         limits from the pre-grasp through the whole swing, with that margin (-inf: not followable). The
         arm is redundant, and where the planner takes the pre-grasp depends on its random IK seeds, so the
         margin is the least over the pre-grasps of several planner streams: a branch whose redundant joints
-        run into their limits along the swing's chords shows up on one of them."""
+        run into their limits along the swing's chords shows up on one of them. Kept for the scene as it
+        stands: `place_feasibly`'s check and each of its dry runs ask for it on the same scene, and it is
+        most of a reset's time."""
+        state = self._lever_plan_state(env)
+        cached = self._cached_lever_plan
+        if cached is None or cached[0] is not self.door or cached[1] != state:
+            cached = self._cached_lever_plan = (self.door, state, self._best_lever_plan(env))
+        return cached[2]
+
+    def _lever_plan_state(self, env) -> bytes:
+        """All a lever plan depends on: the robot's joints and gripper state, the door's pose and joints (its
+        streams' planners are seeded alike every time)."""
+        world, robot, c = env.world, env.robot, env.world.client
+
+        def joints(body: int) -> list[float]:
+            return [s[0] for s in pb.getJointStates(body, range(pb.getNumJoints(body, physicsClientId=c)),
+                                                    physicsClientId=c)]
+
+        return np.concatenate([joints(robot.id), [robot.gripper_open, robot.attachment is None],
+                               *world.pose(self.door.body), joints(self.door.body)]).tobytes()
+
+    def _best_lever_plan(self, env):
+        best_margin, best_path = -np.inf, None
+        for path in map(partial(self._lever_path, env), GRASP_ROLLS):
+            margin = self._lever_margin(env, path, best_margin)
+            if best_path is None or margin > best_margin:  # the first roll wins ties
+                best_margin, best_path = margin, path
+        return best_margin, best_path
+
+    def _lever_margin(self, env, path, to_beat: float) -> float:
+        """The least joint margin along a lever path over the pre-grasps of the planner streams, or, as soon
+        as it is known not to exceed `to_beat`, an upper bound of it that does not either."""
         robot = env.robot
-
-        def margin(path) -> float:
-            (position, quat), pressed, swung = path
-            pre_grasp = backed_off(position, quat)
-            poses = [pre_grasp, position, *pressed[0], *swung[0]], [quat, quat, *pressed[1], *swung[1]]
-            least = np.inf
-            for stream in range(PLANNER_STREAMS):
-                planner = MotionPlanner(env.world, robot, env.config.motion, np.random.default_rng(stream))
-                plan, _ = planner.plan(Action(tuple(pre_grasp), tuple(quat), True))
-                if plan is None:
-                    return -np.inf
-                least = min(least, joint_margin_along(robot, *poses, first=plan[-1]))
-            return least
-
-        return max(((margin(path), path) for path in map(partial(self._lever_path, env), GRASP_ROLLS)),
-                   key=lambda scored: scored[0])
+        (position, quat), pressed, swung = path
+        pre_grasp = backed_off(position, quat)
+        poses = [pre_grasp, position, *pressed[0], *swung[0]], [quat, quat, *pressed[1], *swung[1]]
+        least, margins = np.inf, {}  # streams often reach the same pre-grasp configuration: its margin once
+        for stream in range(PLANNER_STREAMS):
+            planner = MotionPlanner(env.world, robot, env.config.motion, np.random.default_rng(stream))
+            plan, _ = planner.plan(Action(tuple(pre_grasp), tuple(quat), True), shortcut=False)
+            if plan is None:
+                return -np.inf
+            goal = plan[-1]
+            key = goal.tobytes()
+            if key not in margins:
+                margins[key] = joint_margin_along(robot, *poses, first=goal)
+            least = min(least, margins[key])
+            if least <= to_beat:
+                break
+        return least
 
     def work_lever(self, env, steps: tuple[str, str, str, str]):
         """Take the lever bar, turn it down until the latch is clear of the frame, and carry it, and the

@@ -39,3 +39,22 @@ def test_new_instance_measures_and_looks_different(trained, instance, body, link
     (trained_size, trained_colours), (size, colours) = parts
     assert np.abs(size - trained_size).max() > 0.04
     assert not trained_colours & colours
+
+
+# close_door's door at two seeds whose first placements are redrawn (six and two draws), as the scene build
+# placed it before its feasibility check was made faster (issue 31): the same seed must keep giving the same scene
+CLOSE_DOOR_SCENES = {
+    0: ((0.483486, 0.03124, 1.0825), (0.0, 0.0, 0.090499, 0.995897), 0.865543),
+    4: ((0.477485, -0.020136, 1.0825), (0.0, 0.0, 0.234897, 0.97202), 0.774284),
+}
+
+
+def test_close_door_keeps_the_scene_of_each_seed(small_env_config):
+    env = TaskEnv("close_door+0", small_env_config)
+    for seed, (position, quaternion, leaf_angle) in CLOSE_DOOR_SCENES.items():
+        env.reset(seed)
+        door_position, door_quaternion = env.world.pose("door")
+        np.testing.assert_allclose(door_position, position, atol=1e-6)
+        np.testing.assert_allclose(door_quaternion, quaternion, atol=1e-6)
+        assert env.task.door.angle(env.world) == pytest.approx(leaf_angle, abs=1e-6)
+    env.close()
