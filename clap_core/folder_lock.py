@@ -30,14 +30,18 @@ MARKERS = {"dataset folder": ("meta.json", "episodes.jsonl", "object_scenes.json
            "run folder": ("metrics.jsonl", "model")}
 
 
+def check_not_link(path: Path, folder: Path, what: str) -> None:
+    """UsageError if `path`, inside `folder`, is a link (which could lead anywhere)."""
+    if path.is_symlink():
+        raise UsageError(f"{what} {folder} holds a link, {path}: a folder's files are read and written only inside "
+                         "it; remove the link or choose another folder")
+
+
 def check_no_links(folder: Path, what: str) -> None:
     """UsageError naming the first link found inside `folder` (walked without following links)."""
     for root, dirs, files in os.walk(folder):
         for name in (*dirs, *files):
-            path = Path(root) / name
-            if path.is_symlink():
-                raise UsageError(f"{what} {folder} holds a link, {path}: a folder's files are written only inside "
-                                 "it; remove the link or choose another folder")
+            check_not_link(Path(root) / name, folder, what)
 
 
 def check_kind(folder: Path, what: str) -> None:

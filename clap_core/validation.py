@@ -8,6 +8,7 @@ starts. Configs call the value checks in `__post_init__`, so a YAML file is held
 from __future__ import annotations
 
 import json
+import re
 import tempfile
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -136,12 +137,16 @@ def check_video_path(path: Path | str, option: str = "--render") -> Path:
     return path
 
 
+# what ray.init takes: a local Ray, the cluster this machine is part of, Ray Client, or a head node's GCS port
+RAY_ADDRESS = re.compile(r"local|auto|ray://[\w.-]+(:\d+)?|[\w.-]+:\d+")
+
+
 def check_ray(address: str | None, workers: int) -> None:
     """--ray takes a Ray address and replaces --workers (Ray runs a task on every CPU it has)."""
     if address is None:
         return
-    if not isinstance(address, str) or not address.strip():
-        raise UsageError("--ray takes a Ray address: local, auto, ray://HEAD:10001 or HEAD:6379")
+    if not isinstance(address, str) or not RAY_ADDRESS.fullmatch(address):
+        raise UsageError(f"--ray takes a Ray address: local, auto, ray://HEAD:10001 or HEAD:6379, got {address!r}")
     if workers != 1:
         raise UsageError("--ray and --workers are exclusive: Ray runs a task on every CPU of the cluster")
 

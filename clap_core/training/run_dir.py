@@ -33,6 +33,7 @@ from pathlib import Path
 
 from ..errors import ClapError, CorruptDataError, UsageError
 from ..files import append_jsonl, read_jsonl, writing, write_jsonl_atomic
+from ..folder_lock import check_not_link
 from ..validation import check_output_dir
 
 CONFIG, MODEL, METRICS, CURVES, STATE = "config.json", "model", "metrics.jsonl", "curves.png", "training_state.pt"
@@ -61,6 +62,7 @@ def model_dir(run_dir: Path | str) -> Path:
     if not run_dir.is_dir():
         raise UsageError(f"{run_dir} does not exist")
     for name in (MODEL, _OLD):  # _OLD: the last whole checkpoint while a swap is under way (or was killed)
+        check_not_link(run_dir / name, run_dir, "run folder")  # a reader follows no link out of the run
         if (run_dir / name).is_dir():
             return run_dir / name
     raise UsageError(f"{run_dir} holds no trained model (no {MODEL}/): is it a run folder of "

@@ -467,3 +467,20 @@ def test_an_export_to_a_path_with_brackets_prints_it_as_it_is(tmp_path, dataset)
     out = tmp_path / "a[b]" / "[red]x[/]"
     result = invoke("export", dataset, out)
     assert f"{out}: LeRobot dataset" in result.stdout.replace("\n", "")
+
+
+@pytest.mark.parametrize("command", [EVALUATE, ["collect", "{tmp}/ds", *COLLECT]])
+def test_a_ray_address_that_is_none_is_one_error_line(tmp_path, command):
+    args = [str(a).format(tmp=tmp_path) for a in command]
+    one_error_line(invoke(*args, "--ray", "bogus", *(["--out", tmp_path / "eval"] if args[0] == "evaluate" else []),
+                          code=2), "--ray takes a Ray address", "'bogus'")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_linked_previous_checkpoint_in_a_run_folder_is_refused(tmp_path, untrained_runs):
+    run = shutil.copytree(untrained_runs / "actor", tmp_path / "run")
+    shutil.move(run / "model", tmp_path / "elsewhere")
+    (run / ".model.old").symlink_to(tmp_path / "elsewhere")  # as a swap killed midway leaves it, but a link
+    result = invoke(*EVALUATE, "--policy", "clap", "--planner", "oracle", "--actor", run, "--out", tmp_path / "eval",
+                    code=2)
+    one_error_line(result, "holds a link", ".model.old")
