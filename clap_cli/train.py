@@ -24,10 +24,23 @@ BATCH = typer.Option(None, "--batch-size", help="samples per step and device (be
 LR = typer.Option(None, help="peak learning rate")
 VAL_EVERY = typer.Option(None, help="validate every N optimiser steps (0: at the end only)")
 RESUME = typer.Option(False, "--resume", help="continue the run in --out from its last checkpoint")
-SEED = typer.Option(None, help="the run's seed: initial weights and batch order (default 0); same seed, same run")
+SEED = typer.Option(None, min=0, help="the run's seed: initial weights and batch order (default 0); same seed, same run")
 DEVICE = typer.Option(None, help="auto | cpu | cuda")
 LOG_WITH = typer.Option(None, help="also log every metrics line to tensorboard | wandb | trackio | mlflow "
                                    "(through accelerate; RUN/metrics.jsonl stays the record)")
+
+
+def check_arguments(data_dir: Path, val_data: Path | None, out: Path, resume: bool, log_with: str | None) -> None:
+    """The checks that need no model library, made first: a usage error then appears at once, not after the
+    5-20 s that torch and transformers take to import (the job's own checks repeat them)."""
+    from clap_core.data.dataset import Dataset
+    from clap_core.training import run_dir, trackers
+
+    for folder in (data_dir, val_data):
+        if folder is not None:
+            Dataset.open(folder)
+    run_dir.check_can_start(out, resume)
+    trackers.check_log_with(log_with)
 
 
 def run_training(job, out: Path, optim, resume: bool, title: str, log_with: str | None = None) -> None:
@@ -81,6 +94,7 @@ def finetune_planner(
     log_with: Optional[str] = LOG_WITH,
 ):
     """Fine-tune the coarse task planner (Qwen2.5-VL; LoRA from pretrained weights, every weight for the tiny model)."""
+    check_arguments(data_dir, val_data, out, resume, log_with)
     from clap_core.planner.config import resolve_planner_config
     from clap_core.planner.training import build_job
 
@@ -116,11 +130,12 @@ def train_actor(
     log_with: Optional[str] = LOG_WITH,
 ):
     """Train the fine-grained action predictor (or, with --baseline rvt2, the RVT-2 baseline)."""
+    out = out or Path("runs") / ("rvt2" if baseline == "rvt2" else "actor")
+    check_arguments(data_dir, val_data, out, resume, log_with)
     from clap_core.actor.training import build_job, resolve_actor_config
 
     cfg = resolve_actor_config(preset, config, encoders=encoders, siglip=siglip, dinov2=dinov2, inputs=actor_inputs,
                                baseline=baseline,
                                steps=steps, epochs=epochs, batch_size=batch_size, lr=lr, val_every=val_every,
                                device=device, seed=seed)
-    out = out or Path("runs") / ("rvt2" if cfg.baseline == "rvt2" else "actor")
     run_training(build_job(data_dir, cfg, val_data), out, cfg.optim, resume, cfg.baseline or "actor", log_with)

@@ -198,7 +198,8 @@ def _train(job: TrainingJob, run_dir: Path, optim: OptimConfig, resume: bool, pr
     def record(row: dict) -> None:  # metrics.jsonl is the record; a tracker gets the same line
         if accelerator.is_main_process:
             rd.append_metrics(run_dir, row)
-        accelerator.log({k: v for k, v in row.items() if k != "step"}, step=row["step"])
+        with trackers.tracker_errors(log_with, f"failed at step {row['step']}"):
+            accelerator.log({k: v for k, v in row.items() if k != "step"}, step=row["step"])
 
     def save():
         accelerator.wait_for_everyone()

@@ -118,8 +118,7 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
     True when a checkpoint is resumed. Refused: resuming a run with another config (but another length,
     `EXTENDABLE`), starting over a folder
     that holds a trained run, or a folder that cannot be written."""
-    run_dir = check_output_dir(run_dir, "run folder")
-    has_checkpoint = (run_dir / MODEL).is_dir()
+    has_checkpoint = check_can_start(run_dir, resume)
     if (run_dir / CONFIG).is_file():
         previous = read_config(run_dir)
         previous.pop(PROVENANCE, None)
@@ -127,9 +126,17 @@ def prepare(run_dir: Path, config: dict, resume: bool) -> bool:
         if diff and has_checkpoint:
             raise UsageError(f"{run_dir} holds a run with another config (differs in {', '.join(diff[:6])}); "
                              "choose another --out")
+    return has_checkpoint and resume
+
+
+def check_can_start(run_dir: Path, resume: bool) -> bool:
+    """What `prepare` checks without the run's config (the CLI asks before it imports the models): the folder
+    can be written and holds no trained run unless resumed. True when it holds a checkpoint."""
+    run_dir = check_output_dir(run_dir, "run folder")
+    has_checkpoint = (run_dir / MODEL).is_dir()
     if has_checkpoint and not resume:
         raise UsageError(f"{run_dir} already holds a trained run; pass --resume to continue it or choose another --out")
-    return has_checkpoint and resume
+    return has_checkpoint
 
 
 def save_checkpoint(run_dir: Path, write_model, write_state) -> None:

@@ -42,8 +42,8 @@ def tree(root: Path) -> set[str]:
 # (the working directory), {file} a plain file in it, {yaml_*} config files in it.
 BAD_INVOCATIONS = [
     (["rollout", "--task", "push_button+0", "--seed", "-5"], 2, "--seed must be >= 0"),
-    (["train-actor", "{tmp}", "--seed", "-1", "--out", "{tmp}/run"], 2, "seed must not be negative"),
-    (["finetune-planner", "{tmp}", "--seed", "-1", "--out", "{tmp}/run"], 2, "seed must not be negative"),
+    (["train-actor", "{tmp}", "--seed", "-1", "--out", "{tmp}/run"], 2, "Invalid value for '--seed'"),
+    (["finetune-planner", "{tmp}", "--seed", "-1", "--out", "{tmp}/run"], 2, "Invalid value for '--seed'"),
     (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--seed", "-3"], 2, "seed must be >= 0"),
     (["evaluate", "--tasks", "push_button+0", "--seeds", "-200"], 2, "--seeds must be >= 0"),
     (["collect", "/proc/x", "--tasks", "push_button+4"], 2, "dataset folder /proc/x cannot be written"),
@@ -168,3 +168,23 @@ def test_a_count_past_any_benchmarks_is_refused_at_once(args):
     result = runner.invoke(app, args)
     assert result.exit_code == 2 and "must be at most 100000" in result.output
     assert time.perf_counter() - started < 5
+
+
+@pytest.mark.parametrize("args, message", [
+    (["train-actor", "missing-data"], "dataset folder missing-data does not exist"),
+    (["finetune-planner", "DATA", "--val-data", "missing-data"], "dataset folder missing-data does not exist"),
+    (["train-actor", "DATA", "--out", "trained"], "trained already holds a trained run; pass --resume"),
+    (["finetune-planner", "DATA", "--out", "trained"], "trained already holds a trained run; pass --resume"),
+])
+def test_a_training_usage_error_comes_before_the_model_libraries_are_imported(tmp_path, two_task_dataset, args, message):
+    """torch and transformers take 5-20 s to import: a mistyped folder is answered without them."""
+    import subprocess
+    import sys
+
+    (tmp_path / "trained" / "model").mkdir(parents=True)
+    args = [str(two_task_dataset) if a == "DATA" else a for a in args]
+    probe = ("import sys\nfrom clap_cli.main import app\ntry:\n    app(sys.argv[1:], prog_name='clap')\n"
+             "except SystemExit as e:\n    print('exit', e.code, 'torch' in sys.modules, 'transformers' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", probe, *args], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip().splitlines()[-1] == "exit 2 False False", done.stdout + done.stderr
+    assert message in " ".join(done.stderr.split()) and "Traceback" not in done.stderr

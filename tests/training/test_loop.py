@@ -15,7 +15,7 @@ import pytest
 import torch
 from safetensors.torch import load_file, save_file
 
-from clap_core.errors import CorruptDataError, UsageError
+from clap_core.errors import ClapError, CorruptDataError, UsageError
 from clap_core.folder_lock import LOCK_FILE
 from clap_core.provenance import provenance
 from clap_core.training import OptimConfig, lr_factor, read_metrics, resolve_job_config, train
@@ -329,6 +329,42 @@ def test_mlflow_and_trackio_get_every_line_of_metrics_jsonl(tmp_path, monkeypatc
     _assert_every_metrics_line_logged(run, logged)
 
 
+def test_mlflow_with_its_own_defaults_trains_or_is_refused_in_one_line_before_anything_is_written(tmp_path, monkeypatch):
+    pytest.importorskip("mlflow")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    monkeypatch.delenv("MLFLOW_ALLOW_FILE_STORE", raising=False)
+    short = dataclasses.replace(OPTIM, steps=2, val_every=0, save_every=0)
+    if importlib.util.find_spec("sqlalchemy") is None:  # mlflow-skinny: mlflow's default database cannot open
+        with pytest.raises(UsageError, match=r"--log-with mlflow cannot open the tracking store \S+ \(.+\); set "
+                                             r"MLFLOW_TRACKING_URI to one this mlflow supports") as refused:
+            train(LineJob(), tmp_path / "run", short, log_with="mlflow")
+        assert "\n" not in str(refused.value) and not (tmp_path / "run").exists()
+    else:
+        from mlflow.tracking import MlflowClient
+
+        train(LineJob(), tmp_path / "run", short, log_with="mlflow")
+        client = MlflowClient()
+        [tracked] = client.search_runs([client.get_experiment_by_name("clap-line").experiment_id])
+        assert [m.step for m in client.get_metric_history(tracked.info.run_id, "loss")] == [1, 2]
+
+
+def test_a_tracker_that_fails_mid_run_is_one_line_and_the_run_resumes(tmp_path, monkeypatch):
+    from accelerate import Accelerator
+
+    def server_gone(self, values, step=None, log_kwargs=None):
+        if step == 3:
+            raise ConnectionError("tracking server at http://mlflow:5000 went away\ntraceback lines")
+    monkeypatch.setattr(Accelerator, "log", server_gone)
+    run, optim = tmp_path / "run", dataclasses.replace(OPTIM, save_every=2)
+    with pytest.raises(ClapError, match=r"^--log-with tensorboard failed at step 3: ConnectionError: tracking server "
+                                        r"at http://mlflow:5000 went away$"):
+        train(LineJob(), run, optim, log_with="tensorboard")
+    monkeypatch.undo()
+    assert rd.read_state(run)["step"] == 2
+    assert train(LineJob(), run, optim, resume=True) and rd.read_state(run)["step"] == 12
+
+
 @pytest.mark.parametrize("name", ["nope", *[n for n in ("wandb", "trackio", "mlflow") if importlib.util.find_spec(n) is None]])
 def test_a_tracker_that_cannot_run_is_a_usage_error_before_anything_is_written(tmp_path, name):
     with pytest.raises(UsageError, match="unknown tracker" if name == "nope" else f"pip install {name}"):
@@ -379,4 +415,4 @@ def test_a_second_run_into_a_folder_in_training_is_refused_naming_the_process(tm
                 train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), resume=True)
 
     train(LineJob(), run, dataclasses.replace(OPTIM, steps=2), progress=second_run_at_step_1)
-    assert rd.read_state(run / "model")["step"] == 2
+    assert rd.read_state(run)["step"] == 2
