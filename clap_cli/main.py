@@ -20,8 +20,6 @@ from typing import Optional
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn,
-                           TimeRemainingColumn)
 from rich.table import Table
 from rich.text import Text
 
@@ -31,6 +29,7 @@ except ImportError:
     import click
 
 from clap_cli import train as train_commands
+from clap_cli.progress import ProgressLine
 from clap_core.errors import ClapError, UsageError
 from clap_core.validation import (LEVEL_FORMS, check_seed, check_video_path, parse_level, parse_names, parse_seed_list,
                                   resolve_device)
@@ -113,17 +112,6 @@ RAY_HELP = ("run the units as Ray tasks at this Ray address instead of --workers
             "auto (the cluster this machine joined with `ray start`), ray://HEAD:10001 (Ray Client)")
 
 
-class EpisodesPerMinute(ProgressColumn):
-    def render(self, task):
-        return f"{task.speed * 60:.1f} ep/min" if task.speed else "- ep/min"
-
-
-def progress_bar() -> Progress:
-    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("{task.fields[status]}"), EpisodesPerMinute(), TimeElapsedColumn(),
-                    TextColumn("ETA"), TimeRemainingColumn(), console=console)
-
-
 @app.command()
 @user_errors
 def tasks(level: Optional[str] = typer.Option(None, help=f"{LEVEL_FORMS} (default: every implemented variation)")):
@@ -173,14 +161,13 @@ def collect(
 
     total, outcomes = run_collect(out_dir, cfg, on_damaged=report_damaged)
     kept, failed = 0, []
-    with progress_bar() as progress:
-        bar = progress.add_task("collect", total=total, status="")
+    with ProgressLine(console, "collect", per_minute="ep") as line:
         for outcome in outcomes:
             if outcome.success:
                 kept += 1
             else:
                 failed.append(outcome)
-            progress.update(bar, advance=1, status=f"kept {kept} failed {len(failed)}")
+            line.update(kept + len(failed), total, f"kept {kept} failed {len(failed)}")
     for f in failed:
         console.print(f"[yellow]no record[/] {f.variation} seed {f.seed}: {escape(f.reason)}", soft_wrap=True)
     what = "object scenes" if cfg.kind == "object_scenes" else "episodes"
@@ -287,10 +274,9 @@ def export(
     if format not in EXPORT_FORMATS:
         raise UsageError(f"unknown export format {format!r}; available: {', '.join(EXPORT_FORMATS)}")
     total, written = export_lerobot(data_dir, out)
-    with progress_bar() as progress:
-        bar = progress.add_task("export", total=total, status="")
-        for _ in written:
-            progress.update(bar, advance=1)
+    with ProgressLine(console, "export", per_minute="ep") as line:
+        for done, _ in enumerate(written, 1):
+            line.update(done, total)
     info = json.loads((out / "meta" / "info.json").read_text())
     console.print(Text(f"{out}: LeRobot dataset {info['codebase_version']}, {info['total_episodes']} episodes, "
                        f"{info['total_frames']} frames, {info['total_tasks']} tasks"), soft_wrap=True)
@@ -343,12 +329,11 @@ def evaluate(
 
     total, results = run_evaluate(out, cfg, report=report)
     done = succeeded = 0
-    with progress_bar() as progress:
-        bar = progress.add_task("evaluate", total=total, status="")
+    with ProgressLine(console, "evaluate", per_minute="ep") as line:
         for result, _ in results:
             done += 1
             succeeded += result.success
-            progress.update(bar, advance=1, status=f"success {succeeded / done:.0%}")
+            line.update(done, total, f"success {succeeded / done:.0%}")
     summary = write_summary(out, units_of(cfg))
     table = Table(title=f"{cfg.policy}: success rate over seeds {', '.join(map(str, cfg.seeds))}")
     for column in ("variation", "level", "mean", "std"):

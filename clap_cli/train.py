@@ -1,5 +1,5 @@
 """`clap finetune-planner` and `clap train-actor`: options -> a job config (preset, --config, flags), then the
-shared training loop under a rich progress bar. The work happens in clap_core.planner / clap_core.actor."""
+shared training loop under a progress line (clap_cli.progress). The work happens in clap_core.planner / clap_core.actor."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from typing import Optional
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from clap_cli.progress import ProgressLine
 
 console = Console()
 
@@ -46,15 +47,9 @@ def check_arguments(data_dir: Path, val_data: Path | None, out: Path, resume: bo
 def run_training(job, out: Path, optim, resume: bool, title: str, log_with: str | None = None) -> None:
     from clap_core.training import train
 
-    columns = (TextColumn(f"[bold]{title}"), BarColumn(), MofNCompleteColumn(), TextColumn("loss {task.fields[loss]}"),
-               TextColumn("{task.fields[rate]} samples/s"), TimeElapsedColumn(), TextColumn("ETA"),
-               TimeRemainingColumn())
-    with Progress(*columns, console=console) as progress:
-        bar = progress.add_task(title, total=None, loss="-", rate="-")
-
+    with ProgressLine(console, title) as line:
         def update(event: dict) -> None:
-            progress.update(bar, completed=event["step"], total=event["total"], loss=f"{event['loss']:.4f}",
-                            rate=f"{event['samples_per_s']:.1f}")
+            line.update(event["step"], event["total"], f"loss {event['loss']:.4f} {event['samples_per_s']:.1f} samples/s")
 
         final = train(job, out, optim, resume=resume, progress=update, log_with=log_with)
     shown = ", ".join(f"{k.removeprefix('val/')} {v:.4g}" for k, v in final.items() if k.startswith("val/"))

@@ -131,6 +131,8 @@ def test_collect_command_and_resume_rerecords_damaged_episodes(tmp_path):
                "--followup-observations", "1"]
     result = runner.invoke(app, command)
     assert result.exit_code == 0, result.output
+    # not a terminal (a log file, a pipe): the plain progress line, not a bar drawn for a terminal
+    assert result.stdout.splitlines()[0].startswith("collect 3/3 kept 3 failed 0, ") and "━" not in result.stdout
     dataset = Dataset(out)
     assert len(dataset) == 3
     truncated, garbled, intact = (out / row["file"] for row in dataset.index())
