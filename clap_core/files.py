@@ -16,13 +16,20 @@ from pathlib import Path
 from .errors import ClapError, CorruptDataError
 
 
+def _write_errors() -> tuple[type[Exception], ...]:
+    from safetensors import SafetensorError  # what a failed write of weights raises: no OSError
+
+    return OSError, SafetensorError
+
+
 @contextlib.contextmanager
 def writing(path: Path):
-    """OSError while writing `path` -> ClapError("could not write PATH: why"), one line for the user."""
+    """OSError (or safetensors' error) while writing `path` -> ClapError("could not write PATH: why"), one line
+    for the user."""
     try:
         yield
-    except OSError as e:
-        raise ClapError(f"could not write {path}: {e.strerror or e}") from None
+    except _write_errors() as e:  # evaluated only once something is raised: safetensors is imported then
+        raise ClapError(f"could not write {path}: {getattr(e, 'strerror', None) or e}") from None
 
 
 def _no_follow(path, flags):

@@ -35,6 +35,8 @@ from typing import Callable, Iterator
 import numpy as np
 
 from ..errors import UsageError
+from ..files import writing
+from ..h264 import H264Writer
 from ..validation import check_output_dir
 from .dataset import Dataset
 from .episode import Episode, read_episode
@@ -188,7 +190,6 @@ def export_lerobot(data_dir: Path | str, out_dir: Path | str) -> tuple[int, Iter
     and an iterator that writes them as a LeRobot v3.0 dataset, yielding as each is written; OUT is in place
     (meta/info.json and all) once it is exhausted."""
     pandas, pa, pq = _import_writers()
-    import imageio.v2 as imageio
 
     dataset, rows = Dataset.open(data_dir)
     config = dataset.meta()["configs"]["episodes"]
@@ -204,26 +205,26 @@ def export_lerobot(data_dir: Path | str, out_dir: Path | str) -> tuple[int, Iter
         shutil.rmtree(tmp, ignore_errors=True)
         tmp.mkdir(parents=True)
         try:
-            yield from _write(tmp, dataset, rows, cameras, size, pandas, pa, pq, imageio)
-            if out_dir.exists():
-                out_dir.rmdir()
-            os.replace(tmp, out_dir)
+            with writing(out_dir):  # a full disk under any of its files: one line naming the export
+                yield from _write(tmp, dataset, rows, cameras, size, pandas, pa, pq)
+                if out_dir.exists():
+                    out_dir.rmdir()
+                os.replace(tmp, out_dir)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
 
     return len(rows), run()
 
 
-def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas, pa, pq, imageio) -> Iterator[int]:
+def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas, pa, pq) -> Iterator[int]:
     video_keys = [f"observation.images.{c}" for c in cameras]
     layout = dataset.layout()
     tasks: dict[str, int] = {}
     features = None
     schema = None  # the first episode's table's: every later one is cast to it
     data = _RollingFiles(root, DATA_PATH, DATA_FILE_MB, lambda p: pq.ParquetWriter(p, schema, compression="snappy"))
-    videos = {key: _RollingFiles(root, VIDEO_PATH, VIDEO_FILE_MB, lambda p: imageio.get_writer(
-        p, fps=FPS, codec="libx264", pixelformat="yuv420p", macro_block_size=1, quality=None,
-        output_params=["-crf", "18", "-g", "2"], ffmpeg_log_level="error"), video_key=key) for key in video_keys}
+    videos = {key: _RollingFiles(root, VIDEO_PATH, VIDEO_FILE_MB, lambda p: H264Writer(
+        p, FPS, ("-crf", "18", "-g", "2"), block=1), video_key=key) for key in video_keys}
     episode_rows, episode_stats = [], []
     total = 0
     try:
@@ -254,9 +255,15 @@ def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas
             episode_stats.append(stats)
             total += n
             yield episode_index
-    finally:  # an ffmpeg left running would outlive a failed export
+    finally:  # every file closed, even after one that failed: an ffmpeg left running would outlive the export
+        failures = []
         for files in (data, *videos.values()):
-            files.close()
+            try:
+                files.close()
+            except OSError as e:
+                failures.append(e)
+        if failures:
+            raise failures[0]
 
     path = root / EPISODES_PATH.format(chunk_index=0, file_index=0)
     path.parent.mkdir(parents=True)

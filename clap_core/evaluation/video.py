@@ -8,10 +8,10 @@ import os
 from pathlib import Path
 from typing import Callable
 
-import imageio.v2 as imageio
 import numpy as np
 
-from ..errors import ClapError
+from ..files import writing
+from ..h264 import H264Writer
 from ..sim.cameras import VIDEO_CAMERA, CameraConfig, Cameras
 from ..tasks.env import TaskEnv
 from .overlay import side_by_side
@@ -46,16 +46,20 @@ class VideoRecorder:
             self.frames.append(self._grab())
 
     def write(self, path: Path) -> None:
-        """Write the video atomically (H.264 through imageio-ffmpeg, in the container the suffix names). A
-        disk that fails while writing is a ClapError (exit code 1)."""
+        """Write the video atomically (H.264, in the container the suffix names): nothing stands under `path`
+        unless ffmpeg wrote it whole. A disk or an encoder that fails is a ClapError (exit code 1)."""
         path = Path(path)
         self.frames.append(self._grab())
         tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            imageio.mimwrite(tmp, self.frames, fps=self.fps, codec="libx264", macro_block_size=16)
-            os.replace(tmp, path)
-        except OSError as e:
-            raise ClapError(f"could not write the video {path}: {e}") from None
+            with writing(path):
+                path.parent.mkdir(parents=True, exist_ok=True)
+                writer = H264Writer(tmp, self.fps)
+                try:
+                    for frame in self.frames:
+                        writer.append_data(frame)
+                finally:
+                    writer.close()
+                os.replace(tmp, path)
         finally:
             tmp.unlink(missing_ok=True)

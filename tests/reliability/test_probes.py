@@ -254,6 +254,51 @@ def test_a_file_that_cannot_be_written_mid_run_is_one_error_line(tmp_path):
     assert not (out / "config.json").exists()
 
 
+def test_a_video_that_cannot_be_written_whole_leaves_nothing_under_its_name(tmp_path):
+    out = tmp_path / "eval"
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (4096, limit[1]))  # the config fits, a video (26 kB) does not
+    try:
+        result = runner.invoke(app, [str(a) for a in (*EVALUATE, "--videos", "1", "--out", out)])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limit)
+    video = out / "videos" / "push_button+0" / "seed200_episode00.mp4"
+    assert result.exit_code == 1, result.output
+    one_error_line(result, f"could not write {video}: ffmpeg")  # before: a truncated mp4 under its name, exit 0
+    assert list(video.parent.iterdir()) == []
+
+
+def test_an_export_onto_a_full_disk_is_one_error_line_and_leaves_nothing(tmp_path, dataset):
+    out = tmp_path / "out"
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (4096, limit[1]))  # the frames' parquet and the videos do not fit
+    try:
+        result = runner.invoke(app, ["export", str(dataset), str(out)])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limit)
+    assert result.exit_code == 1, result.output
+    one_error_line(result, f"could not write {out}: ")  # before: pyarrow's traceback
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_weights_that_cannot_be_written_are_one_error_line_and_the_checkpoint_stays(tmp_path, untrained_runs):
+    from clap_core.actor import Actor
+    from clap_core.training.run_dir import save_checkpoint
+
+    model, run = Actor.from_pretrained(untrained_runs / "actor"), tmp_path / "run"
+    run.mkdir()
+    save_checkpoint(run, model.save_pretrained, lambda path: path.write_bytes(b"state"))
+    weights = (run / "model" / "model.safetensors").read_bytes()
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (65536, limit[1]))  # the configs fit, the weights (3.5 MB) do not
+    try:  # before: safetensors' own error, a traceback
+        with pytest.raises(ClapError, match=f"could not write {run / 'model'}: .*File too large"):
+            save_checkpoint(run, model.save_pretrained, lambda path: path.write_bytes(b"state"))
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, limit)
+    assert (run / "model" / "model.safetensors").read_bytes() == weights
+
+
 def test_a_results_file_that_is_no_file_is_refused(tmp_path):
     out = tmp_path / "eval"
     out.mkdir()
