@@ -18,6 +18,7 @@ runs (no weights can be downloaded here).
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import torch
@@ -69,6 +70,25 @@ def tiny_clip_text(text_length: int) -> CLIPTextModel:
     return CLIPTextModel(CLIPTextConfig(vocab_size=258, hidden_size=64, intermediate_size=128, num_hidden_layers=2,
                                         num_attention_heads=4, max_position_embeddings=text_length,
                                         pad_token_id=256, bos_token_id=257, eos_token_id=257))
+
+
+class _ClassDefaultsTokenCheck(logging.Filter):
+    """save_pretrained diffs a config against its class's defaults, and SiglipTextConfig's defaults fail
+    transformers' own token-id check (bos 49406 in a vocabulary of 32000): that warning is about the default
+    config, never about the one saved, so it is dropped while saving."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "must be `None` or an integer within the vocabulary" not in record.getMessage()
+
+
+def save_hf_config(hf_config, folder: Path) -> None:
+    quiet = _ClassDefaultsTokenCheck()
+    logger = logging.getLogger("transformers.configuration_utils")
+    logger.addFilter(quiet)
+    try:
+        hf_config.save_pretrained(folder)
+    finally:
+        logger.removeFilter(quiet)
 
 
 def load_hf(cls, source: str | Path, weights: bool, tiny):

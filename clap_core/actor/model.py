@@ -30,8 +30,8 @@ from ..sim.action import Action
 from ..config import config_dict
 from ..training import from_plain, model_dir
 from .config import ActorConfig
-from .encoders import (PretrainedViewEncoder, ScratchViewEncoder, TextEncoder, load_hf, load_tokenizer, tiny_clip_text,
-                       tiny_dinov2, tiny_siglip)
+from .encoders import (PretrainedViewEncoder, ScratchViewEncoder, TextEncoder, load_hf, load_tokenizer, save_hf_config,
+                       tiny_clip_text, tiny_dinov2, tiny_siglip)
 from .heads import HeadOutput, RotationGripperHead, TranslationHead
 from .mvt import MultiViewTransformer
 from .rotation import bins_to_quaternion
@@ -114,7 +114,7 @@ class _Checkpointed(nn.Module):
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         for name, (hf_config, tokenizer) in self.hf_parts.items():
-            hf_config.save_pretrained(directory / name)
+            save_hf_config(hf_config, directory / name)
             if tokenizer is not None:
                 tokenizer.save_pretrained(directory / name)
         tmp = directory / f".{WEIGHTS}.tmp"

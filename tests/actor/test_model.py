@@ -130,3 +130,21 @@ def test_save_and_load_give_identical_outputs_and_predictions(episodes, tiny, tm
         assert first.coarse_heatmaps.shape == (3, tiny.view_size, tiny.view_size)
     else:
         assert np.allclose(first.crop.centre, centre)
+
+
+def test_saving_and_loading_the_actor_warns_of_nothing(tiny, tmp_path):
+    """A normal run prints no library warnings (transformers' checks once warned of SigLIP's class defaults)."""
+    import logging
+
+    logging.Logger.warning_once.cache_clear()  # transformers warns once per process: another test may have
+    warned = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = warned.append
+    logger = logging.getLogger("transformers")
+    logger.addHandler(handler)
+    try:
+        Actor(tiny).save_pretrained(tmp_path / "model")
+        Actor.from_pretrained(tmp_path / "model")
+    finally:
+        logger.removeHandler(handler)
+    assert [r.getMessage() for r in warned] == []
