@@ -28,7 +28,7 @@ DEFAULT_TASKS = "push_button+0,pick_and_lift+0,open_drawer+0,stack_blocks+30,clo
 
 @contextmanager
 def stopwatch(owner, method: str, totals: dict):
-    """Accumulate the wall time spent in `owner.method` into totals[method]."""
+    """Accumulate the wall time spent in `owner.method` into totals[method], its calls into totals[method + " calls"]."""
     original = getattr(owner, method)
 
     def wrapped(*args, **kwargs):
@@ -37,6 +37,7 @@ def stopwatch(owner, method: str, totals: dict):
             return original(*args, **kwargs)
         finally:
             totals[method] = totals.get(method, 0.0) + time.perf_counter() - start
+            totals[f"{method} calls"] = totals.get(f"{method} calls", 0) + 1
 
     setattr(owner, method, wrapped)
     try:
