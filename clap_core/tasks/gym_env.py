@@ -35,6 +35,7 @@ NAMESPACE = "clap"
 GEMBENCH_STEPS = 25
 # metres: every camera, the gripper and everything the cameras see lie within the far plane of the origin
 WORLD_LIMIT = FAR
+SCENE_LOW, SCENE_HIGH = (np.asarray(corner, np.float64) for corner in SCENE_BOUNDS)  # normalised_actions' -1 and 1
 
 
 def gym_id(variation: str) -> str:
@@ -56,7 +57,8 @@ class ClapGymEnv(gymnasium.Env):
     axes), gripper_pose (7: xyz + quaternion xyzw), gripper_open (0/1), joints (7 arm angles, radians); with
     `view_size`, also the fused cloud's three canonical views (top, front, side) as views_rgb (3,R,R,3) uint8
     and views_depth (3,R,R) metres from the cube's face.
-    Action (a Dict, the project's keyframe action): position (3, world metres, inside the scene cube),
+    Action (a Dict, the project's keyframe action): position (3, world metres, inside the scene cube; with
+    `normalised_actions`, in [-1, 1] over the scene cube's extent, as learning libraries expect of a Box),
     quaternion (4, xyzw, normalised on use), gripper_open (0/1), ignore_collisions (0/1).
     Info: variation, scene_seed, instruction, plan (the task's sub-tasks of step instructions), success,
     steps, and after a step motion: {ok, reason} (the motion planner's status: `ik_failed`, `no_path`, ...).
@@ -65,12 +67,14 @@ class ClapGymEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}  # a frame per keyframe step, not per simulated second
 
     def __init__(self, variation: str, image_size: int = CameraConfig.image_size, max_steps: int = GEMBENCH_STEPS,
-                 end_on_motion_failure: bool = True, view_size: int | None = None, render_mode: str | None = None):
+                 end_on_motion_failure: bool = True, view_size: int | None = None, render_mode: str | None = None,
+                 normalised_actions: bool = False):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         # the TaskEnv underneath: its task, world and robot (e.g. for the scripted expert)
         self.task_env = TaskEnv(resolve(variation), EnvConfig(cameras=CameraConfig(image_size)))
         self.max_steps, self.end_on_motion_failure, self.render_mode = max_steps, end_on_motion_failure, render_mode
+        self.normalised_actions = normalised_actions
         self.geometry = ViewGeometry(resolution=view_size) if view_size else None
         cams, size = len(self.task_env.config.cameras.names), image_size
         observation = {
@@ -89,7 +93,7 @@ class ClapGymEnv(gymnasium.Env):
             observation["views_depth"] = _box(0, float(np.max(self.geometry.upper - self.geometry.lower)), (views, r, r))
         self.observation_space = spaces.Dict(observation)
         self.action_space = spaces.Dict({
-            "position": _box(SCENE_BOUNDS[0], SCENE_BOUNDS[1], (3,)),
+            "position": _box(-1, 1, (3,)) if normalised_actions else _box(SCENE_BOUNDS[0], SCENE_BOUNDS[1], (3,)),
             "quaternion": _box(-1, 1, (4,)),
             "gripper_open": spaces.Discrete(2),
             "ignore_collisions": spaces.Discrete(2),
@@ -111,8 +115,7 @@ class ClapGymEnv(gymnasium.Env):
         truncated = not terminated and self._steps >= self.max_steps
         return self._observation(), float(success), terminated, truncated, self._info(result, success)
 
-    @staticmethod
-    def to_action(action: dict) -> Action:
+    def to_action(self, action: dict) -> Action:
         """A sample of the action space as an Action; ValueError naming the field that is not one."""
         if not isinstance(action, dict) or set(action) != {"position", "quaternion", "gripper_open", "ignore_collisions"}:
             raise ValueError("an action is a dict of position, quaternion, gripper_open and ignore_collisions, "
@@ -121,13 +124,18 @@ class ClapGymEnv(gymnasium.Env):
             value = np.asarray(action[flag])
             if value.shape != () or value.item() not in (0, 1):
                 raise ValueError(f"the action's {flag} is 0 or 1, got {action[flag]!r}")
-        return Action(np.asarray(action["position"], dtype=np.float64), np.asarray(action["quaternion"], dtype=np.float64),
+        position = np.asarray(action["position"], dtype=np.float64)
+        if self.normalised_actions:
+            position = SCENE_LOW + (position + 1) / 2 * (SCENE_HIGH - SCENE_LOW)
+        return Action(position, np.asarray(action["quaternion"], dtype=np.float64),
                       int(action["gripper_open"]) == 1, int(action["ignore_collisions"]) == 1)
 
-    @staticmethod
-    def from_action(action: Action) -> dict:
+    def from_action(self, action: Action) -> dict:
         """An Action (e.g. the scripted expert's) as a sample of the action space."""
-        return {"position": np.asarray(action.position, dtype=np.float32),
+        position = np.asarray(action.position, dtype=np.float64)
+        if self.normalised_actions:
+            position = 2 * (position - SCENE_LOW) / (SCENE_HIGH - SCENE_LOW) - 1
+        return {"position": position.astype(np.float32),
                 "quaternion": np.asarray(action.quaternion, dtype=np.float32),
                 "gripper_open": int(action.gripper_open), "ignore_collisions": int(action.ignore_collisions)}
 

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 from clap_core.tasks.env import EnvConfig, TaskEnv
 from clap_core.sim.cameras import CameraConfig
-from clap_core.tasks.gym_env import ClapGymEnv, gym_id
+from clap_core.tasks.gym_env import SCENE_HIGH, SCENE_LOW, ClapGymEnv, gym_id
 from clap_core.tasks.registry import all_variations
 
 SIZE = 32  # check_env resets 13 times and renders 17 observations: small images
@@ -36,8 +36,9 @@ def test_passes_gymnasiums_env_checker(variation):
     assert unexpected == []
 
 
-def test_scene_seeds_and_the_expert_reach_success():
-    env = ClapGymEnv("open_drawer+0", image_size=SIZE, view_size=SIZE)
+@pytest.mark.parametrize("normalised_actions", [False, True])
+def test_scene_seeds_and_the_expert_reach_success(normalised_actions):
+    env = ClapGymEnv("open_drawer+0", image_size=SIZE, view_size=SIZE, normalised_actions=normalised_actions)
     observation, info = env.reset(seed=200_000)
     reference = TaskEnv("open_drawer+0", EnvConfig(cameras=CameraConfig(SIZE)))
     reference.reset(200_000)
@@ -48,7 +49,10 @@ def test_scene_seeds_and_the_expert_reach_success():
     assert observation["views_rgb"].shape == (3, SIZE, SIZE, 3) and observation["views_rgb"].any()
     outcomes = []
     for keyframe in env.task_env.task.expert(env.task_env):
-        observation, reward, terminated, truncated, info = env.step(ClapGymEnv.from_action(keyframe.action))
+        action = env.from_action(keyframe.action)
+        assert env.action_space.contains(action)  # in metres, or in [-1, 1] over the scene cube
+        np.testing.assert_allclose(env.to_action(action).position, keyframe.action.position, atol=1e-6)
+        observation, reward, terminated, truncated, info = env.step(action)
         outcomes.append((reward, terminated, truncated, info["motion"]["ok"]))
         if terminated:
             break
@@ -89,6 +93,15 @@ def test_an_action_outside_the_action_space_is_a_value_error_naming_its_field_no
     with pytest.raises(ValueError, match=field):
         env.step(action | {field: np.asarray(value)})
     assert time.perf_counter() - started < 1
+    env.close()
+
+
+def test_normalised_actions_span_the_scene_cube():
+    env = ClapGymEnv("push_button+0", image_size=SIZE, normalised_actions=True)
+    corners = {"gripper_open": 1, "ignore_collisions": 0, "quaternion": np.array([0, 0, 0, 1], np.float32)}
+    assert env.action_space["position"].low.tolist() == [-1] * 3 and env.action_space["position"].high.tolist() == [1] * 3
+    assert list(env.to_action(corners | {"position": np.full(3, -1.0)}).position) == pytest.approx(SCENE_LOW.tolist())
+    assert list(env.to_action(corners | {"position": np.ones(3)}).position) == pytest.approx(SCENE_HIGH.tolist())
     env.close()
 
 
