@@ -10,6 +10,7 @@ work (instructions, paths, failure reasons) is escaped before it meets rich's ma
 from __future__ import annotations
 
 import functools
+import os
 import re
 import signal
 import sys
@@ -36,6 +37,8 @@ from clap_core.validation import (LEVEL_FORMS, check_seed, check_video_path, par
 
 console = Console()
 err_console = Console(stderr=True)
+if not sys.stderr.isatty():  # in a log file the libraries' bars (transformers' "Loading weights" for every model
+    os.environ.setdefault("HF_HUB_DISABLE_PROGRESS_BARS", "1")  # a worker loads, downloads) are lines of noise
 
 
 def print_error(message: str) -> None:

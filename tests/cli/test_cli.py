@@ -190,3 +190,14 @@ def test_a_training_usage_error_comes_before_the_model_libraries_are_imported(tm
     done = subprocess.run([sys.executable, "-c", probe, *args], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert done.stdout.strip().splitlines()[-1] == "exit 2 False False", done.stdout + done.stderr
     assert message in " ".join(done.stderr.split()) and "Traceback" not in done.stderr
+
+
+def test_in_a_log_file_the_libraries_draw_no_progress_bars(tmp_path):
+    """transformers draws a "Loading weights" bar per model loaded, in every evaluation worker."""
+    import subprocess
+    import sys
+
+    probe = "import clap_cli.main, transformers.utils.logging as t; print(t.is_progress_bar_enabled())"
+    with open(tmp_path / "log", "w") as log:
+        done = subprocess.run([sys.executable, "-c", probe], stdout=subprocess.PIPE, stderr=log, text=True, timeout=120)
+    assert done.stdout.strip() == "False"
