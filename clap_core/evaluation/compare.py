@@ -26,6 +26,26 @@ def _resampled_level_means(rates: np.ndarray, episodes: np.ndarray, picks: np.nd
     return (rng.binomial(chosen_episodes, chosen_rates) / chosen_episodes).mean(axis=1)
 
 
+def _variations_of(summary: dict, level: str, among: dict | None = None) -> list[str]:
+    return [v for v, row in summary["variations"].items() if row["level"] == level and (among is None or v in among)]
+
+
+def _resampled(summary: dict, episodes: dict[str, int], names: list[str], picks: np.ndarray,
+               rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The variations' observed rates and the level mean's bootstrap sample over `picks`."""
+    rates = np.array([summary["variations"][v]["mean"] for v in names])
+    return rates, _resampled_level_means(rates, np.array([episodes[v] for v in names]), picks, rng)
+
+
+def _with_average(rows: dict, samples: dict, observed: float | None) -> dict:
+    """The paper's average (mean of the four level means) beside the levels, where all four ran."""
+    if all(level in samples for level in GEMBENCH_LEVELS):
+        if observed is None:
+            observed = float(np.mean([rows[level]["mean"] for level in GEMBENCH_LEVELS]))
+        rows["average"] = _interval(observed, np.mean([samples[level] for level in GEMBENCH_LEVELS], axis=0))
+    return rows
+
+
 def level_intervals(summaries: dict[str, dict], episodes: dict[str, dict[str, int]], seed: int = 0,
                     draws: int = BOOTSTRAP_DRAWS) -> dict[str, dict]:
     """policy -> level -> {mean, low, high}: each level's score with its 95% bootstrap interval, and the
@@ -34,19 +54,13 @@ def level_intervals(summaries: dict[str, dict], episodes: dict[str, dict[str, in
     rng = np.random.default_rng(seed)
     table: dict[str, dict] = {}
     for policy, summary in summaries.items():
-        rows, draws_by_level = {}, {}
+        rows, samples = {}, {}
         for level in summary["levels"]:
-            names = [v for v, row in summary["variations"].items() if row["level"] == level]
-            rates = np.array([summary["variations"][v]["mean"] for v in names])
-            counts = np.array([episodes[policy][v] for v in names])
+            names = _variations_of(summary, level)
             picks = rng.integers(len(names), size=(draws, len(names)))
-            sample = _resampled_level_means(rates, counts, picks, rng)
-            draws_by_level[level] = sample
-            rows[level] = _interval(rates.mean(), sample)
-        if all(level in draws_by_level for level in GEMBENCH_LEVELS):
-            sample = np.mean([draws_by_level[level] for level in GEMBENCH_LEVELS], axis=0)
-            rows["average"] = _interval(summary["average"], sample)
-        table[policy] = rows
+            rates, samples[level] = _resampled(summary, episodes[policy], names, picks, rng)
+            rows[level] = _interval(rates.mean(), samples[level])
+        table[policy] = _with_average(rows, samples, summary["average"])
     return table
 
 
@@ -57,21 +71,15 @@ def difference_intervals(first: dict, second: dict, episodes_first: dict[str, in
     rng = np.random.default_rng(seed)
     rows, samples = {}, {}
     for level in first["levels"]:
-        names = [v for v, row in first["variations"].items() if row["level"] == level and v in second["variations"]]
+        names = _variations_of(first, level, among=second["variations"])
         if not names:
             continue
         picks = rng.integers(len(names), size=(draws, len(names)))
-        a = _resampled_level_means(np.array([first["variations"][v]["mean"] for v in names]),
-                                   np.array([episodes_first[v] for v in names]), picks, rng)
-        b = _resampled_level_means(np.array([second["variations"][v]["mean"] for v in names]),
-                                   np.array([episodes_second[v] for v in names]), picks, rng)
-        observed = np.mean([first["variations"][v]["mean"] - second["variations"][v]["mean"] for v in names])
+        rates_a, a = _resampled(first, episodes_first, names, picks, rng)
+        rates_b, b = _resampled(second, episodes_second, names, picks, rng)
         samples[level] = a - b
-        rows[level] = _interval(observed, a - b)
-    if all(level in samples for level in GEMBENCH_LEVELS):
-        observed = np.mean([rows[level]["mean"] for level in GEMBENCH_LEVELS])
-        rows["average"] = _interval(observed, np.mean([samples[level] for level in GEMBENCH_LEVELS], axis=0))
-    return rows
+        rows[level] = _interval(float(np.mean(rates_a - rates_b)), a - b)
+    return _with_average(rows, samples, None)
 
 
 def _interval(mean: float, sample: np.ndarray) -> dict:
