@@ -6,6 +6,7 @@ import functools
 import json
 import os
 import signal
+import shutil
 import sys
 from pathlib import Path
 
@@ -20,6 +21,7 @@ from clap_core.data.collect import CollectConfig, collect
 from clap_core.data.dataset import Dataset
 from clap_core.evaluation.protocol import SERVED, EvalConfig, evaluate, read_results
 from clap_core.files import read_jsonl
+from clap_core.errors import CorruptDataError
 from clap_core.evaluation.summary import write_summary
 from clap_core.policy.expert import ExpertPolicy
 
@@ -112,6 +114,17 @@ def test_a_model_server_gives_the_results_of_the_models_loaded_here(local_ray, u
     assert actions > 0 and served["servers"] == 1
     assert served["stage_requests"] == (2 if policy == "rvt2" else 1) * actions
     assert served["answers"] == 0 if policy == "rvt2" else served["answers"] >= actions
+
+
+def test_a_damaged_model_behind_a_model_server_is_one_line_naming_the_file(local_ray, untrained_runs, tmp_path):
+    shutil.copytree(untrained_runs / "rvt2", tmp_path / "rvt2")
+    weights = tmp_path / "rvt2" / "model" / "model.safetensors"
+    weights.write_bytes(weights.read_bytes()[:1000])  # truncated, as by a full disk
+    with pytest.raises(CorruptDataError, match=f"^the model server could not load the rvt2 policy's models: {weights} "
+                                               "is ") as refused:
+        list(evaluate(tmp_path / "eval", EvalConfig(**LEARNED, policy="rvt2", checkpoint=str(tmp_path / "rvt2"),
+                                                    ray="local"))[1])
+    assert "\n" not in str(refused.value)
 
 
 @pytest.mark.parametrize("args, message", [

@@ -24,7 +24,7 @@ from dataclasses import dataclass, fields
 import torch
 
 from ..actor.heads import HeadOutput
-from ..errors import UsageError
+from ..errors import ClapError, CorruptDataError, UsageError
 from ..geometry import ViewGeometry
 from ..planner.prompts import Conversation
 from ..planner.session import PlannerSession
@@ -47,11 +47,19 @@ class ModelServer:
     """The models of one learned policy on one device (the Ray actor's class: `start_servers`)."""
 
     def __init__(self, policy: str, options: dict, device: str = "cpu", decoding: str = "grammar"):
-        self.models = load_models(policy, device=device, decoding=decoding, **options)
+        try:
+            self.models, self.load_failure = load_models(policy, device=device, decoding=decoding, **options), None
+        except ClapError as e:  # a damaged or foreign model folder: the driver says so in one line (`start_servers`);
+            # raised here it would be Ray's traceback of an actor that died in its constructor, restarted twice
+            self.models, self.load_failure = {}, (type(e).__name__, str(e))
         self.stats = Stats()
         self._waiting: list[tuple[str, str, dict, str, torch.Tensor, asyncio.Future]] = []
         self._draining: asyncio.Task | None = None
         self._thread = ThreadPoolExecutor(max_workers=1)  # the model thread: one request at a time
+
+    def failure(self) -> tuple[str, str] | None:
+        """Why the models did not load (the error's class name and message), or None."""
+        return self.load_failure
 
     def describe(self) -> dict:
         """What the clients need, by option: the model class and its config (no weights)."""
@@ -165,8 +173,16 @@ def start_servers(ray, count: int, policy: str, options: dict, device: str, deco
     remote = ray.remote(num_cpus=1, num_gpus=1 if device == "cuda" else 0, max_restarts=SERVER_RESTARTS,
                         max_task_retries=SERVER_RESTARTS)(ModelServer)
     servers = [remote.remote(policy, options, device, decoding) for _ in range(count)]
-    ray.get([server.describe.remote() for server in servers])  # a model that does not load fails here, once
+    failures = [f for f in ray.get([server.failure.remote() for server in servers]) if f is not None]
+    if failures:  # a model that does not load fails here, once, as it would without Ray
+        for server in servers:
+            ray.kill(server)
+        kind, message = failures[0]
+        raise _ERRORS.get(kind, ClapError)(f"the model server could not load the {policy} policy's models: {message}")
     return servers
+
+
+_ERRORS = {cls.__name__: cls for cls in (ClapError, CorruptDataError, UsageError)}  # the exit code follows the class
 
 
 def server_count(ray, requested: int | None, device: str) -> int:
