@@ -20,6 +20,13 @@ Depth is not put in a video: mp4 is lossy and 8 bits (LeRobot's own depth video 
 scale). It is a float32 column per camera, `observation.depth.<camera>` of shape (1, H, W), in metres, the
 values of the episode files bit for bit. Segmentation ids are not exported.
 
+The frames' parquet carries the schema LeRobot's writer gives it through Hugging Face `datasets`
+(`get_hf_features_from_features`): each column's feature (Value, List of a length, Array2D / Array3D) under the
+`huggingface` key of the schema metadata, and the matrices and depth images as `datasets`' Array2D / Array3D
+extension types. LeRobot's edit tools (`lerobot-edit-dataset`) read the frames back with pandas and rebuild them
+with those features, which needs the extension types: plain nested lists come back as arrays of arrays that
+`datasets` cannot convert.
+
 Everything is written into a temporary sibling folder that becomes OUT once complete, so an interrupted export
 never leaves an OUT that looks whole.
 """
@@ -119,21 +126,23 @@ def episode_frames(episode: Episode, episode_index: int, first_index: int, task_
 
 
 def feature_stats(values: np.ndarray, feature: dict) -> dict[str, np.ndarray]:
-    """LeRobot's statistics of one feature over an episode's frames: per channel for images (RGB scaled to
-    [0, 1]) and depth, shaped (C, 1, 1); per element, in the feature's shape, for the others."""
+    """LeRobot's statistics of one feature over an episode's frames, as its writer computes them: per channel
+    for images (RGB scaled to [0, 1]), shaped (C, 1, 1); for the others, over every axis but the last (per
+    element of a vector; per column of a matrix or a depth image), so they are flat. LeRobot's edit tools read
+    episodes' statistics back with pandas and can aggregate only flat ones (or an image's (C, 1, 1))."""
     values = np.asarray(values)
+    frames = len(values)
     if feature["dtype"] == "video":
-        values = values.transpose(0, 3, 1, 2).astype(np.float64) / 255.0  # (N, C, H, W)
+        values, axes, keep = values.transpose(0, 3, 1, 2).astype(np.float64) / 255.0, (0, 2, 3), True  # (N, C, H, W)
     else:
-        values = values.astype(np.float64).reshape(len(values), *feature["shape"])
-    axes, keep = ((0, 2, 3), True) if values.ndim == 4 else (0, False)
+        values, axes, keep = values.astype(np.float64).reshape(-1, feature["shape"][-1]), 0, False
     stats = {"min": values.min(axes, keepdims=keep), "max": values.max(axes, keepdims=keep),
              "mean": values.mean(axes, keepdims=keep), "std": values.std(axes, keepdims=keep)}
     for q in QUANTILES:
         stats[f"q{round(q * 100):02d}"] = np.quantile(values, q, axis=axes, keepdims=keep)
     if keep:
         stats = {k: v[0] for k, v in stats.items()}  # (C, 1, 1)
-    stats["count"] = np.array([len(values)])
+    stats["count"] = np.array([frames])
     return stats
 
 
@@ -181,6 +190,50 @@ class _RollingFiles:
             self.handle = None
 
 
+def hf_features(features: dict) -> dict:
+    """The Hugging Face `datasets` feature of each parquet column, serialised as `datasets` 4 does, by LeRobot's
+    rule: a scalar is a Value, a vector a List of its length, a matrix or image an Array2D / Array3D."""
+    out = {}
+    for key, feature in features.items():
+        if feature["dtype"] == "video":
+            continue
+        dtype, shape = feature["dtype"], feature["shape"]
+        value = {"dtype": dtype, "_type": "Value"}
+        if shape == [1]:
+            out[key] = value
+        elif len(shape) == 1:
+            out[key] = {"feature": value, "length": shape[0], "_type": "List"}
+        else:
+            out[key] = {"shape": shape, "dtype": dtype, "_type": f"Array{len(shape)}D"}
+    return out
+
+
+def parquet_schema(features: dict, pa):
+    """The frames' arrow schema as LeRobot's writer stores it: the features under `huggingface`, and each
+    ArrayND column as `datasets`' extension type. The type is written as Arrow's spec puts any extension type
+    on disk (its name and serialised parameters in the field's metadata, over nested-list storage), so that
+    `datasets` rebuilds it on reading without being needed to write it."""
+    described, fields = hf_features(features), []
+    for key, feature in described.items():
+        kind = feature["_type"]
+        if kind == "Value":
+            fields.append(pa.field(key, _arrow_type(feature["dtype"], pa)))
+        elif kind == "List":
+            fields.append(pa.field(key, pa.list_(_arrow_type(feature["feature"]["dtype"], pa), feature["length"])))
+        else:
+            storage = _arrow_type(feature["dtype"], pa)
+            for _ in feature["shape"]:
+                storage = pa.list_(storage)
+            extension = {"ARROW:extension:name": f"datasets.features.features.{kind}ExtensionType",
+                         "ARROW:extension:metadata": json.dumps([feature["shape"], feature["dtype"]])}
+            fields.append(pa.field(key, storage, metadata=extension))
+    return pa.schema(fields, metadata={"huggingface": json.dumps({"info": {"features": described}})})
+
+
+def _arrow_type(dtype: str, pa):
+    return pa.string() if dtype == "string" else pa.from_numpy_dtype(np.dtype(dtype))
+
+
 def _stats_columns(stats: dict[str, dict[str, np.ndarray]]) -> dict:
     return {f"stats/{key}/{name}": value.tolist() for key, feature in stats.items() for name, value in feature.items()}
 
@@ -220,8 +273,7 @@ def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas
     video_keys = [f"observation.images.{c}" for c in cameras]
     layout = dataset.layout()
     tasks: dict[str, int] = {}
-    features = None
-    schema = None  # the first episode's table's: every later one is cast to it
+    features = schema = None  # known from the first episode (the number of joints)
     data = _RollingFiles(root, DATA_PATH, DATA_FILE_MB, lambda p: pq.ParquetWriter(p, schema, compression="snappy"))
     videos = {key: _RollingFiles(root, VIDEO_PATH, VIDEO_FILE_MB, lambda p: H264Writer(
         p, FPS, ("-crf", "18", "-g", "2"), block=1), video_key=key) for key in video_keys}
@@ -235,11 +287,10 @@ def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas
             n = len(columns["index"])
             if features is None:
                 features = lerobot_features(cameras, size, columns["observation.joints"].shape[1])
+                schema = parquet_schema(features, pa)
             stats = {k: feature_stats(v, features[k]) for k, v in columns.items() if features[k]["dtype"] != "string"}
             meta = {"episode_index": episode_index, "tasks": [episode.instruction], "length": n}
-            table = _table(columns, features, pa, schema)
-            schema = table.schema
-            data.current(total).write_table(table)
+            data.current(total).write_table(_table(columns, features, pa, schema))
             meta |= {"data/chunk_index": data.chunk, "data/file_index": data.file,
                      "dataset_from_index": total, "dataset_to_index": total + n}
             for key in video_keys:
@@ -281,9 +332,9 @@ def _write(root: Path, dataset: Dataset, rows: list[dict], cameras, size, pandas
     (root / "meta" / "info.json").write_text(json.dumps(info, indent=4))
 
 
-def _table(columns: dict[str, np.ndarray], features: dict, pa, schema=None):
-    """The episode's frames as an arrow table: scalars as values, vectors as fixed-size lists, matrices and
-    depth images as nested lists (the storage of Hugging Face datasets' Array2D / Array3D)."""
+def _table(columns: dict[str, np.ndarray], features: dict, pa, schema):
+    """The episode's frames as an arrow table of `schema`: scalars as values, vectors as fixed-size lists,
+    matrices and depth images as nested lists (the storage of `datasets`' Array2D / Array3D)."""
     arrays = {}
     for key, feature in features.items():
         if feature["dtype"] == "video":
@@ -301,5 +352,4 @@ def _table(columns: dict[str, np.ndarray], features: dict, pa, schema=None):
                 offsets = np.arange(0, len(array) + 1, length, dtype=np.int32)
                 array = pa.ListArray.from_arrays(pa.array(offsets), array)
             arrays[key] = array
-    table = pa.table(arrays)
-    return table if schema is None else table.cast(schema)
+    return pa.table(arrays).cast(schema)

@@ -1,6 +1,7 @@
 """`clap export --format lerobot`: a two-episode dataset read back with the readers LeRobot's loader uses
 (pyarrow / pandas for the parquet files, ffmpeg for the mp4s): frames, actions, step instructions, tasks and
-depth match the episode files."""
+depth match the episode files, and the parquet carries the feature schema LeRobot's writer stores (read back
+by Hugging Face `datasets` where it is installed)."""
 
 import json
 
@@ -77,6 +78,56 @@ def test_stats_cover_the_features_for_normalisation(exported):
     np.testing.assert_allclose(stats["action"]["std"], actions.std(0), atol=1e-6)
     assert stats["action"]["count"] == [len(actions)]
     assert np.array(stats["observation.images.front"]["mean"]).shape == (3, 1, 1)
+
+
+def test_frames_carry_the_feature_schema_lerobots_writer_stores(exported):
+    """What LeRobot 0.4.4's writer (through `datasets` 4) puts in the frames' parquet for these features: each
+    column's feature under `huggingface`, and the matrices and depth as `datasets`' ArrayND extension types,
+    without which `lerobot-edit-dataset` cannot rebuild the columns it copies."""
+    _, _, out = exported
+    schema = pq.read_schema(out / "data/chunk-000/file-000.parquet")
+    features = json.loads(schema.metadata[b"huggingface"])["info"]["features"]
+    info = json.loads((out / "meta/info.json").read_text())["features"]
+    assert list(features) == [key for key, feature in info.items() if feature["dtype"] != "video"] == schema.names
+    assert features["observation.depth.front"] == {"shape": [1, 32, 32], "dtype": "float32", "_type": "Array3D"}
+    assert features["observation.intrinsics.front"] == {"shape": [3, 3], "dtype": "float32", "_type": "Array2D"}
+    assert features["observation.extrinsics.wrist"] == {"shape": [4, 4], "dtype": "float32", "_type": "Array2D"}
+    assert features["action"] == {"feature": {"dtype": "float32", "_type": "Value"}, "length": 9, "_type": "List"}
+    assert features["step_instruction"] == {"dtype": "string", "_type": "Value"}
+    assert features["is_keyframe"] == {"dtype": "bool", "_type": "Value"}
+    assert schema.field("observation.depth.front").metadata == {
+        b"ARROW:extension:name": b"datasets.features.features.Array3DExtensionType",
+        b"ARROW:extension:metadata": b'[[1, 32, 32], "float32"]'}
+    assert schema.field("observation.extrinsics.wrist").metadata == {
+        b"ARROW:extension:name": b"datasets.features.features.Array2DExtensionType",
+        b"ARROW:extension:metadata": b'[[4, 4], "float32"]'}
+
+
+def test_hugging_face_datasets_reads_the_matrices_and_depth_as_arrays(exported, tmp_path):
+    datasets = pytest.importorskip("datasets")  # not a dependency: LeRobot brings it
+    episodes, _, out = exported
+    frames = datasets.Dataset.from_parquet(str(out / "data/chunk-000/file-000.parquet"), cache_dir=str(tmp_path))
+    assert frames.features["observation.depth.front"] == datasets.Array3D(shape=(1, 32, 32), dtype="float32")
+    assert frames.features["observation.extrinsics.front"] == datasets.Array2D(shape=(4, 4), dtype="float32")
+    table = frames.with_format("arrow")[:]  # not numpy: its formatter imports torchvision's video reader
+    front = episodes[0].cameras.index("front")
+    depth = np.array(table.column("observation.depth.front").to_pylist(), dtype=np.float32)[:, 0]
+    extrinsics = np.array(table.column("observation.extrinsics.front").to_pylist(), dtype=np.float32)
+    np.testing.assert_array_equal(depth, np.concatenate([e.observations["depth"][:, front] for e in episodes]))
+    np.testing.assert_array_equal(extrinsics, np.concatenate(
+        [e.observations["extrinsics"][:, front] for e in episodes]).astype(np.float32))
+
+
+def test_episode_stats_are_flat_where_lerobots_edit_tools_read_them(exported):
+    """LeRobot's writer reduces a matrix or a depth image over every axis but the last; its edit tools read the
+    episodes' statistics back with pandas, and aggregate only flat lists (or an image's (C, 1, 1))."""
+    _, _, out = exported
+    row = pq.read_table(out / "meta/episodes/chunk-000/file-000.parquet").to_pylist()[0]
+    assert np.array(row["stats/observation.depth.front/mean"]).shape == (32,)
+    assert np.array(row["stats/observation.intrinsics.front/q50"]).shape == (3,)
+    assert np.array(row["stats/observation.images.front/std"]).shape == (3, 1, 1)
+    stats = json.loads((out / "meta/stats.json").read_text())
+    assert np.array(stats["observation.extrinsics.wrist"]["max"]).shape == (4,)
 
 
 def test_a_folder_that_holds_something_is_refused(exported, tmp_path):
