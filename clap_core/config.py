@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import json
 import types
 import typing
 from pathlib import Path
@@ -65,10 +66,13 @@ def _adapter(hint):
     return TypeAdapter(hint, config=ConfigDict(allow_inf_nan=False, coerce_numbers_to_str=True))
 
 
-def typed_values(cls, values: dict[str, Any], origins: dict[str, str] | None = None, prefix: str = "") -> dict:
+def typed_values(cls, values: dict[str, Any], origins: dict[str, str] | None = None, prefix: str = "",
+                 strict: bool = False) -> dict:
     """`values` for the fields of dataclass `cls`, each converted to its annotated type; a value that is
     not of it is a UsageError naming the field (`prefix` + name) and where it came from (`origins`, by the
-    same dotted name). Dataclass-valued fields are left to the caller (built from their own mapping)."""
+    same dotted name). Dataclass-valued fields are left to the caller (built from their own mapping).
+    `strict`: values read from JSON, which has types of its own, are taken only as they are ("112" is no
+    integer), lists becoming tuples where a field is one."""
     from pydantic import ValidationError
 
     hints = typing.get_type_hints(cls)
@@ -83,7 +87,8 @@ def typed_values(cls, values: dict[str, Any], origins: dict[str, str] | None = N
             problem = "a boolean is no number here"
         else:
             try:
-                value = _adapter(hint).validate_python(value)
+                value = (_adapter(hint).validate_json(json.dumps(value), strict=True) if strict
+                         else _adapter(hint).validate_python(value))
             except ValidationError as e:
                 problem = "; ".join(err["msg"] for err in e.errors()[:2])
         if problem is not None:

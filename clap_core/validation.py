@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Iterable, Sequence
 
-from .errors import UsageError
+from .errors import CorruptDataError, UsageError
 
 LEVEL_FORMS = "1..4, l1..l4 or train"
 VIDEO_SUFFIXES = (".mp4", ".mkv", ".mov", ".avi")  # containers imageio-ffmpeg writes H.264 into
@@ -184,6 +184,55 @@ def check_no_custom_code(source: str | Path, what: str) -> None:
             if isinstance(content, dict) and "auto_map" in content:
                 raise UsageError(f"{what} {folder} asks to run custom code (auto_map in {path.name}); clap runs no "
                                  "code from a model folder")
+
+
+def safetensors_shapes(path: Path) -> dict[str, tuple[int, ...]]:
+    """The tensors a .safetensors file holds and their shapes, from its header alone: nothing is loaded."""
+    from safetensors import SafetensorError, safe_open
+
+    try:
+        with safe_open(str(path), "pt") as f:
+            return {name: tuple(f.get_slice(name).get_shape()) for name in f.keys()}
+    except (OSError, SafetensorError) as e:
+        raise CorruptDataError(f"{path} is no readable safetensors file ({str(e).splitlines()[0][:160]})") from None
+
+
+def check_weights_fit(path: Path, skeleton, by_name: bool = True) -> None:
+    """`skeleton`, the model a checkpoint's config describes built on the meta device (nothing allocated), against
+    the weights file's header, so that a config describing another model (an absurd size included) or weights
+    with tensors missing or extra are refused before anything is allocated: with `by_name`, the same tensors in
+    the same shapes; without (a file whose names its loader converts, as transformers does), as many numbers.
+    A weight tied to another (the same tensor under two names) is stored once, under either."""
+    import math
+
+    found = safetensors_shapes(path)
+    tensors = skeleton.state_dict(keep_vars=True)
+    tied: dict[int, list[str]] = {}
+    for name, tensor in tensors.items():
+        tied.setdefault(id(tensor), []).append(name)
+    if not by_name:
+        wanted = sum(tensors[names[0]].numel() for names in tied.values())
+        held = sum(math.prod(shape) for shape in found.values())
+        if wanted != held:
+            raise CorruptDataError(f"{path} holds {held} weights, but the model its config.json describes has {wanted}: "
+                                   "the checkpoint is incomplete or its config is not the one it was saved with")
+        return
+    missing = [names[0] for names in tied.values() if not any(n in found for n in names)]
+    extra = [name for name in found if name not in tensors]
+    other = [f"{n} {found[n]} for {tuple(t.shape)}" for n, t in tensors.items() if n in found and found[n] != tuple(t.shape)]
+    problems = [f"{len(v)} {what} (first {v[0]})" for v, what in ((missing, "tensors missing"), (extra, "tensors "
+                "the model has not"), (other, "tensors of another shape")) if v]
+    if problems:
+        raise CorruptDataError(f"{path} does not fit the model its config.json describes: {'; '.join(problems)}")
+
+
+def check_finite_weights(model, path: Path) -> None:
+    """NaN or infinite weights are refused at load: they would reach every prediction."""
+    import torch
+
+    for name, tensor in model.state_dict().items():
+        if tensor.is_floating_point() and not torch.isfinite(tensor).all():
+            raise CorruptDataError(f"{path} holds NaN or infinite weights ({name})")
 
 
 def resolve_device(device: str) -> str:

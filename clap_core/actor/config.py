@@ -15,6 +15,11 @@ ENCODERS = ("pretrained", "scratch")
 # position embedding of each patch's xyz (CLAP's)
 INPUTS = ("rgb", "rgbd", "rgbd+pos")
 BASELINES = (None, "rvt2")
+# what the model's sizes may be: far past the paper's (RVT-2: 64 channels, width 512, 8 heads, 4 + 4 layers, 224 px
+# views) and short of a model that would fill memory or take minutes to build, from a YAML file or a checkpoint's
+SIZES = {"view_size": (16, 1024), "patch_size": (1, 256), "text_length": (1, 1024), "channels": (1, 1024),
+         "width": (1, 4096), "heads": (1, 128), "within_layers": (0, 64), "joint_layers": (0, 64)}
+MAX_MLP_RATIO = 16
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,12 @@ class ActorConfig:
     optim: OptimConfig = field(default_factory=OptimConfig)
 
     def __post_init__(self):
-        problems = []
+        problems = [f"{name} must lie in {low}..{high}, got {getattr(self, name)}"
+                    for name, (low, high) in SIZES.items() if not low <= getattr(self, name) <= high]
+        if not 0 < self.mlp_ratio <= MAX_MLP_RATIO:
+            problems.append(f"mlp_ratio must lie in (0, {MAX_MLP_RATIO}], got {self.mlp_ratio}")
+        if problems:  # the checks below divide by these
+            raise ValueError("; ".join(problems))
         if self.encoders not in ENCODERS:
             problems.append(f"encoders must be one of {', '.join(ENCODERS)}, got {self.encoders!r}")
         if self.inputs not in INPUTS:

@@ -29,6 +29,7 @@ from ..geometry import CropZoom, ViewGeometry, Views, lift_heatmaps, project, re
 from ..sim.action import Action
 from ..config import config_dict
 from ..training import from_plain, model_dir
+from ..validation import check_finite_weights, check_weights_fit
 from .config import ActorConfig
 from .encoders import (PretrainedViewEncoder, ScratchViewEncoder, TextEncoder, load_hf, load_tokenizer, save_hf_config,
                        tiny_clip_text, tiny_dinov2, tiny_siglip)
@@ -135,14 +136,17 @@ class _Checkpointed(nn.Module):
             raise ClapError(f"{folder} holds no readable actor config.json: {e}") from None
         if saved.get("model") != cls.__name__:
             raise UsageError(f"{folder} holds a {saved.get('model')!r} checkpoint, not {cls.__name__}")
-        config = from_plain(ActorConfig, saved["config"])
-        model = cls(config, sources={name: folder / name for name in ("siglip", "dinov2", "clip")
-                                     if (folder / name).is_dir()}, weights=False)
+        config = from_plain(ActorConfig, saved.get("config"), str(folder / "config.json"))
+        sources = {name: folder / name for name in ("siglip", "dinov2", "clip") if (folder / name).is_dir()}
+        with torch.device("meta"):  # the model the config describes, laid out without memory, against the file
+            check_weights_fit(folder / WEIGHTS, cls(config, sources=sources, weights=False))
+        model = cls(config, sources=sources, weights=False)
         try:
             load_model(model, str(folder / WEIGHTS), device=str(device))
         except (OSError, RuntimeError, SafetensorError) as e:
             why = str(e).strip().splitlines()[0][:200] if str(e).strip() else ""
             raise CorruptDataError(f"{folder / WEIGHTS} is damaged or does not fit the model ({type(e).__name__}: {why})") from None
+        check_finite_weights(model, folder / WEIGHTS)
         model.checkpoint = folder
         return model.to(device).eval()
 

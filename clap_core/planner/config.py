@@ -14,6 +14,7 @@ from .model import TOKENIZER_SPACES, VISION_MODES
 from .prompts import TEXT_LOSSES, PromptOptions
 
 LEVEL_CHOICES = ("train", "l1", "l2", "l3", "l4")
+MAX_IMAGE_SIZE = 1008  # px a view side (36 x 36 merged patches): far past the default 224
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ class PlannerConfig:
     # object names and not their digits (asked to find a "teal cup", it writes "teal cup": every colour the
     # training scenes show becomes a word it can write, as a pretrained VLM's language would give); "none", the pointer only (the names
     # still form its queries). true / false, as older run folders hold, read as "all" / "none".
-    object_library_text_loss: str = "all"
+    object_library_text_loss: str | bool = "all"
     plan_paraphrases: int = 2  # template paraphrases of each plan besides the canonical one
     # the share of round-1 conversations (both sources) whose colours are redrawn each epoch, never to a colour
     # a test variation of the task names (clap_core.data.language_plans.recolour): the tiny LM learns to copy
@@ -83,8 +84,8 @@ class PlannerConfig:
         if isinstance(self.object_library_text_loss, bool):
             object.__setattr__(self, "object_library_text_loss", "all" if self.object_library_text_loss else "none")
         problems = []
-        if self.image_size < 28 or self.image_size % 28:
-            problems.append(f"image_size must be a positive multiple of 28, got {self.image_size}")
+        if not 28 <= self.image_size <= MAX_IMAGE_SIZE or self.image_size % 28:
+            problems.append(f"image_size must be a multiple of 28 in 28..{MAX_IMAGE_SIZE}, got {self.image_size}")
         for name in ("trajectory_weight", "language_plan_weight", "object_position_weight", "object_library_weight",
                      "temperature", "pointer_weight"):
             if getattr(self, name) < 0:

@@ -13,6 +13,7 @@ adapters among them under `lora`) plus, under `full`, the trained vision tower i
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -22,7 +23,7 @@ from safetensors.torch import load_file, save_file
 from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
 
 from ..errors import ClapError, CorruptDataError, UsageError
-from ..validation import check_no_custom_code
+from ..validation import check_finite_weights, check_no_custom_code, check_weights_fit
 
 TINY = "tiny"
 PAD, EOS = "<|endoftext|>", "<|im_end|>"
@@ -48,6 +49,10 @@ TINY_VOCAB = 2048
 MERGED_PX = 28  # the side of the image an LM token covers in Qwen2.5-VL: 14 px patches merged 2 x 2
 IGNORE = -100  # a label the loss skips (the prompt's and the padding's)
 VISION_TOWER_FILE = "vision_tower.safetensors"
+WHOLE_WEIGHTS = "model.safetensors"  # a planner saved whole (save_pretrained of the tiny model)
+# the layers a whole planner's config.json may give (each is built before its weights can be checked): far past
+# Qwen2.5-VL-72B's 80 language and 32 vision layers
+LAYER_COUNTS, MAX_LAYERS = (("text_config", "num_hidden_layers"), ("vision_config", "depth")), 1024
 # The language model's projections (not the vision blocks', which reuse the MLP names)
 LLM_LORA_TARGETS = r".*language_model\.layers\.\d+\.(self_attn\.(q|k|v|o)_proj|mlp\.(gate|up|down)_proj)"
 # The vision blocks' linear layers (attention qkv and output, MLP); the merger's and the patch embedding are not
@@ -292,20 +297,74 @@ def load_planner(directory: Path, base: str | None, trainable: bool = False, vis
     model = load_pretrained(base, dtype) if base is not None else None  # a missing base is its own error
     try:
         if base is None:
-            model = load_pretrained(str(directory), dtype)
-            return GroundedPlanner.from_pretrained(directory, model).to(dtype) if has_pointer(directory) else model
-        if (directory / VISION_TOWER_FILE).is_file():
-            missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE), strict=False).missing_keys
-            if any(not key.startswith("merger.") for key in missing):
-                raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
-        elif trainable and vision == "full":
-            raise ClapError(f"{directory} holds no trained vision tower ({VISION_TOWER_FILE}) to resume vision full from")
-        model = PeftModel.from_pretrained(model, directory, is_trainable=trainable)
+            model = _load_whole(directory, dtype)
+            if has_pointer(directory):
+                model = GroundedPlanner.from_pretrained(directory, model).to(dtype)
+        else:
+            if (directory / VISION_TOWER_FILE).is_file():
+                missing = vision_tower(model).load_state_dict(load_file(directory / VISION_TOWER_FILE),
+                                                              strict=False).missing_keys
+                if any(not key.startswith("merger.") for key in missing):
+                    raise ClapError(f"{directory / VISION_TOWER_FILE} lacks vision tower weights: {missing[:3]}")
+            elif trainable and vision == "full":
+                raise ClapError(f"{directory} holds no trained vision tower ({VISION_TOWER_FILE}) to resume vision "
+                                "full from")
+            model = PeftModel.from_pretrained(model, directory, is_trainable=trainable)
+    except UsageError:  # a config refused with its own line (a ValueError too)
+        raise
     except (OSError, ValueError, RuntimeError, KeyError, SafetensorError) as e:
         why = str(e).strip().splitlines()[0][:200] if str(e).strip() else ""
         raise CorruptDataError(f"{directory} holds a damaged or incomplete planner checkpoint ({type(e).__name__}: {why})") from None
-    if trainable:
+    check_finite_weights(model, directory)
+    if trainable and base is not None:  # a whole model (the tiny one) trains every weight as loaded
         set_vision_trainable(model, vision)
+    return model
+
+
+@contextlib.contextmanager
+def _quiet_transformers():
+    """transformers' progress bar and loading report (a table of warnings about the same tensors as the check
+    after it) would break into the command's own output."""
+    from transformers.utils import logging as hf_logging
+
+    verbosity, bar = hf_logging.get_verbosity(), hf_logging.is_progress_bar_enabled()
+    hf_logging.set_verbosity_error()
+    hf_logging.disable_progress_bar()
+    try:
+        yield
+    finally:
+        hf_logging.set_verbosity(verbosity)
+        if bar:
+            hf_logging.enable_progress_bar()
+
+
+def _load_whole(directory: Path, dtype: torch.dtype):
+    """A planner saved whole (the tiny model), loaded as strictly as the actor: its config.json typed (by
+    transformers' own checks) with its layer counts bounded, the model it describes laid out on the meta device
+    against model.safetensors before anything is allocated, and no tensor missing or extra (transformers would
+    initialise a missing one at random, and say so only in a warning)."""
+    from huggingface_hub.errors import StrictDataclassError
+    from transformers import AutoConfig, Qwen2_5_VLForConditionalGeneration
+
+    path, weights = directory / "config.json", directory / WHOLE_WEIGHTS
+    try:
+        config = AutoConfig.from_pretrained(directory, trust_remote_code=False)
+    except (OSError, ValueError, StrictDataclassError) as e:
+        raise CorruptDataError(f"{path} is not a valid model config ({' '.join(str(e).split())[:200]})") from None
+    if config.model_type != "qwen2_5_vl":
+        raise CorruptDataError(f"{path} describes a {config.model_type!r} model, not the planner's Qwen2.5-VL")
+    for part, field in LAYER_COUNTS:
+        count = getattr(getattr(config, part), field)
+        if not 1 <= count <= MAX_LAYERS:
+            raise CorruptDataError(f"{path}: {part}.{field} must lie in 1..{MAX_LAYERS}, got {count}")
+    with torch.device("meta"):
+        check_weights_fit(weights, Qwen2_5_VLForConditionalGeneration._from_config(config), by_name=False)
+    with _quiet_transformers():
+        model, info = Qwen2_5_VLForConditionalGeneration.from_pretrained(directory, dtype=dtype, output_loading_info=True)
+    problems = [f"{len(keys)} {what} (first {sorted(keys)[0]})" for what, keys in (
+        ("tensors missing", info["missing_keys"]), ("tensors the model has not", info["unexpected_keys"])) if keys]
+    if problems:
+        raise CorruptDataError(f"{weights} does not fit the model its config.json describes: {'; '.join(problems)}")
     return model
 
 

@@ -25,19 +25,21 @@ from __future__ import annotations
 
 import json
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import torch
 from safetensors.torch import load_file, save_file
 
-from ..errors import ClapError
+from ..errors import ClapError, UsageError
 from .model import answer_loss, answer_only
 from .prompts import N_VIEWS
 
 HEAD_FILE = "pointer_head.safetensors"
 HEAD_CONFIG = "pointer_head.json"
 DIM = 64
+MAX_DIM = 4096
 SIGMA_PATCHES = 0.75
 OFFSET_PATCHES = 1.5  # the farthest an offset reaches from its patch centre
 # a point value of an answer: three [u, v] integer pairs
@@ -265,17 +267,39 @@ class GroundedPlanner(torch.nn.Module):
 
     @classmethod
     def from_pretrained(cls, directory: Path | str, vlm) -> "GroundedPlanner":
-        """The head saved in `directory` on `vlm` (loaded from the same folder)."""
+        """The head saved in `directory` on `vlm` (loaded from the same folder), its settings typed and bounded
+        as a config file's, its weights loaded strictly."""
+        from ..training import from_plain
+
         directory = Path(directory)
         try:
-            settings = json.loads((directory / HEAD_CONFIG).read_text())
+            settings = from_plain(HeadSettings, json.loads((directory / HEAD_CONFIG).read_text()),
+                                  str(directory / HEAD_CONFIG))
             visual = vlm.model.visual
             head = PointerHead(vlm.config.text_config.hidden_size, visual.config.hidden_size,
-                               visual.config.patch_size, int(settings["dim"]), bool(settings.get("offsets", False)))
+                               visual.config.patch_size, settings.dim, settings.offsets)
             head.load_state_dict(load_file(directory / HEAD_FILE))
+        except UsageError:
+            raise
         except (OSError, ValueError, KeyError, RuntimeError) as e:
             raise ClapError(f"cannot load the planner's pointer head from {directory}: {str(e).splitlines()[0]}") from None
-        return cls(vlm, head, float(settings.get("pointer_weight", 1.0)))
+        return cls(vlm, head, settings.pointer_weight)
+
+
+@dataclass(frozen=True)
+class HeadSettings:
+    """pointer_head.json: the head's width (DIM; bounded, so that a forged one allocates nothing absurd), its loss
+    weight and whether it regresses offsets."""
+
+    dim: int = DIM
+    pointer_weight: float = 1.0
+    offsets: bool = False
+
+    def __post_init__(self):
+        if not 1 <= self.dim <= MAX_DIM:
+            raise ValueError(f"dim must lie in 1..{MAX_DIM}, got {self.dim}")
+        if not self.pointer_weight >= 0:
+            raise ValueError(f"pointer_weight must not be negative, got {self.pointer_weight}")
 
 
 def has_pointer(directory: Path | str) -> bool:

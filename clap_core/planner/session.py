@@ -88,7 +88,10 @@ class Planner:
         run = read_config(run_dir)
         if run.get("kind") != "planner":
             raise UsageError(f"{run_dir} holds a {run.get('kind')} run, not a planner")
-        config = from_plain(PlannerConfig, run["job"]["planner"] | {"optim": run["optim"]})
+        job = run.get("job")
+        planner = job.get("planner") if isinstance(job, dict) else None
+        config = from_plain(PlannerConfig, planner | {"optim": run.get("optim", {})} if isinstance(planner, dict)
+                            else planner, str(Path(run_dir) / "config.json"))
         device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
         dtype = torch.bfloat16 if device.type == "cuda" else torch.float32
         folder = model_dir(run_dir)

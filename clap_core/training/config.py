@@ -78,10 +78,10 @@ def preset_path(kind: str, preset: str) -> Path:
 
 
 def _build(cls: type[C], values: dict[str, Any], where: str, origins: dict[str, str] | None = None,
-           prefix: str = "") -> C:
+           prefix: str = "", strict: bool = False) -> C:
     """A dataclass from a mapping, nested dataclass fields from nested mappings, each value typed by its
-    field's annotation (`origins`: dotted field name -> the file or flags it came from, for the errors);
-    unknown keys are an error."""
+    field's annotation (`origins`: dotted field name -> the file or flags it came from, for the errors;
+    `strict`: as typed_values); unknown keys are an error."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - set(fields))
     if unknown:
@@ -90,9 +90,9 @@ def _build(cls: type[C], values: dict[str, Any], where: str, origins: dict[str, 
     for name, value in values.items():
         nested_cls = _dataclass_type(cls, name)
         if nested_cls is not None and isinstance(value, dict):
-            value = _build(nested_cls, value, f"{where}.{name}", origins, f"{prefix}{name}.")
+            value = _build(nested_cls, value, f"{where}.{name}", origins, f"{prefix}{name}.", strict)
         kwargs[name] = value
-    kwargs = typed_values(cls, kwargs, origins, prefix)
+    kwargs = typed_values(cls, kwargs, origins, prefix, strict)
     try:
         return cls(**kwargs)
     except (TypeError, ValueError) as e:
@@ -145,19 +145,22 @@ def resolve_job_config(cls: type[C], kind: str, preset: str | None = "cpu", conf
     return _build(cls, values, f"{kind} config", origins)
 
 
-def from_plain(cls: type[C], values: dict) -> C:
-    """Inverse of `config_dict` (lists back to tuples where the field's default is a tuple)."""
-    def fix(klass, vals):
+def from_plain(cls: type[C], values, where: str) -> C:
+    """Inverse of `config_dict`, for a config saved as JSON in a folder (a checkpoint's, a run's): typed
+    strictly and range-checked as a YAML file's values are, any problem a UsageError naming `where` (the
+    file); names this version no longer has are dropped, so that older folders still load."""
+    origins: dict[str, str] = {}
+
+    def known(klass, vals, prefix: str) -> dict:
+        if not isinstance(vals, dict):
+            raise UsageError(f"{where}: {prefix.rstrip('.') or 'the config'} is {type(vals).__name__}, not an object "
+                             "of settings")
         out = {}
         for f in dataclasses.fields(klass):
-            if f.name not in vals:
-                continue
-            v = vals[f.name]
-            nested = _dataclass_type(klass, f.name)
-            if nested is not None and isinstance(v, dict):
-                v = nested(**fix(nested, v))
-            elif isinstance(v, list):
-                v = tuple(tuple(x) if isinstance(x, list) else x for x in v)
-            out[f.name] = v
+            if f.name in vals:
+                value, nested = vals[f.name], _dataclass_type(klass, f.name)
+                origins[prefix + f.name] = where
+                out[f.name] = known(nested, value, f"{prefix}{f.name}.") if nested and value is not None else value
         return out
-    return cls(**fix(cls, values))
+
+    return _build(cls, known(cls, values, ""), where, origins, strict=True)

@@ -529,3 +529,75 @@ def test_a_linked_previous_checkpoint_in_a_run_folder_is_refused(tmp_path, untra
     result = invoke(*EVALUATE, "--policy", "clap", "--planner", "oracle", "--actor", run, "--out", tmp_path / "eval",
                     code=2)
     one_error_line(result, "holds a link", ".model.old")
+
+
+# --- a checkpoint from someone else: its configs typed and bounded, its weights complete and finite, before use
+
+POLICY_OF = {"actor": ["--policy", "clap", "--planner", "oracle", "--actor"], "rvt2": ["--policy", "rvt2", "--checkpoint"],
+             "planner": ["--policy", "clap", "--actor", "oracle", "--planner"]}
+
+
+def evaluate_run(tmp_path, untrained_runs, kind: str, forge) -> tuple[Path, object]:
+    """An evaluation of a copy of the untrained `kind` run that `forge(run)` changed first."""
+    run = shutil.copytree(untrained_runs / kind, tmp_path / "run")
+    forge(run)
+    return run, runner.invoke(app, [str(a) for a in (*EVALUATE, *POLICY_OF[kind], run, "--out", tmp_path / "eval")])
+
+
+def edit_json(name: str, change):
+    def forge(run: Path) -> None:
+        content = json.loads((run / name).read_text())
+        change(content)
+        (run / name).write_text(json.dumps(content))
+    return forge
+
+
+@pytest.mark.parametrize("kind, name, change, message", [
+    ("actor", "model/config.json", lambda c: c["config"].update(view_size="112"), "config field view_size in {file} must"),
+    ("actor", "model/config.json", lambda c: c["config"].update(width=[32]), "config field width in {file} must"),
+    ("rvt2", "model/config.json", lambda c: c["config"].update(width=10**9), "{file} value: width must lie in 1..4096"),
+    ("planner", "config.json", lambda c: c["job"]["planner"].update(image_size="56"), "config field image_size in {file}"),
+    ("planner", "model/pointer_head.json", lambda c: c.update(dim=[64]), "config field dim in {file} must"),
+    ("planner", "model/pointer_head.json", lambda c: c.update(dim=10**9), "{file} value: dim must lie in 1..4096"),
+    ("planner", "model/config.json", lambda c: c["text_config"].update(hidden_size="128"), "{file} is not a valid model"),
+    ("planner", "model/config.json", lambda c: c["text_config"].update(intermediate_size=10**9),
+     "model.safetensors holds 845248 weights, but the model its config.json describes has"),
+])
+def test_a_checkpoint_config_with_text_a_list_or_an_absurd_size_is_one_error_line(tmp_path, untrained_runs, kind, name,
+                                                                                   change, message):
+    run, result = evaluate_run(tmp_path, untrained_runs, kind, edit_json(name, change))
+    assert result.exit_code in (1, 2), result.output
+    one_error_line(result, message.format(file=run / name))
+
+
+def edit_weights(name: str, change):
+    def forge(run: Path) -> None:
+        from safetensors.torch import load_file, save_file
+
+        tensors = load_file(run / name)
+        change(tensors, sorted(tensors)[3])
+        save_file(tensors, run / name, metadata={"format": "pt"})
+    return forge
+
+
+def poison(tensors, key):
+    tensors[key] = tensors[key].clone()
+    tensors[key].view(-1)[0] = float("nan")
+
+
+@pytest.mark.parametrize("kind, name, change, message", [
+    ("planner", "model/model.safetensors", lambda t, k: t.pop(k),  # before: loaded, the tensor at random
+     "{file} holds 796096 weights, but the model its config.json describes has 845248"),
+    ("planner", "model/model.safetensors", lambda t, k: t.update({"renamed": t.pop(k)}), "{file} does not fit the model"),
+    ("planner", "model/model.safetensors", poison, "{run}/model holds NaN or infinite weights"),
+    ("planner", "model/pointer_head.safetensors", poison, "{run}/model holds NaN or infinite weights (head."),
+    ("actor", "model/model.safetensors", poison, "{file} holds NaN or infinite weights"),
+    ("rvt2", "model/model.safetensors", poison, "{file} holds NaN or infinite weights"),
+    ("rvt2", "model/model.safetensors", lambda t, k: t.pop(k), "{file} does not fit the model its config.json describes: "
+                                                               "1 tensors missing"),
+])
+def test_checkpoint_weights_missing_extra_or_not_finite_are_refused_at_load(tmp_path, untrained_runs, kind, name, change,
+                                                                           message):
+    run, result = evaluate_run(tmp_path, untrained_runs, kind, edit_weights(name, change))
+    assert result.exit_code == 1, result.output
+    one_error_line(result, message.format(file=run / name, run=run))
