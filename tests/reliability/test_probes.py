@@ -6,13 +6,15 @@ the end-to-end tests in tests/cli/test_train_and_evaluate.py, the training-state
   dead workers               kill -9 of a pool worker; SIGINT (Ctrl-C) reaching the workers
   concurrent writers         two collects on one folder
   typed configs              3e-4, 10.5 and true steps, 2.5 batch size, .inf epochs, .nan interval
-  one error line             a write that fails mid-run (a full disk), a corrupt results config.json
+  one error line             a write that fails mid-run (a full disk: a config, a video, an export, weights), a
+                             corrupt results config.json, --ray bogus
   matching summary           a results folder resumed with other --tasks
-  rich markup                "[/]" in the task text and in the video path
-  links inside a folder      a linked .clap.lock, results.jsonl, episodes/ or videos/ (issue 29)
+  rich markup                "[/]" in the task text and in the video path, brackets in an export's path
+  links inside a folder      a linked .clap.lock, results.jsonl, episodes/, videos/ or .model.old (issue 29)
   another command's folder   a training run's --out over an evaluation, an evaluation over a dataset
   forged files               npz members whose header claims 10^13 elements, a wrong shape or dtype, indices out
-                             of range, null header fields; checkpoint configs with text, lists or absurd sizes
+                             of range, null header fields; checkpoint configs with text, lists or absurd sizes;
+                             checkpoint weights missing, extra, NaN or infinite
 """
 
 from __future__ import annotations
