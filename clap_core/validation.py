@@ -214,12 +214,14 @@ def check_weights_fit(path: Path, skeleton, by_name: bool = True) -> None:
         wanted = sum(tensors[names[0]].numel() for names in tied.values())
         held = sum(math.prod(shape) for shape in found.values())
         if wanted != held:
-            raise CorruptDataError(f"{path} holds {held} weights, but the model its config.json describes has {wanted}: "
-                                   "the checkpoint is incomplete or its config is not the one it was saved with")
+            raise CorruptDataError(f"{path} holds {held} weights, but the model its config.json describes has "
+                                   f"{wanted}: the checkpoint is incomplete or its config is not the one it was saved "
+                                   "with")
         return
     missing = [names[0] for names in tied.values() if not any(n in found for n in names)]
     extra = [name for name in found if name not in tensors]
-    other = [f"{n} {found[n]} for {tuple(t.shape)}" for n, t in tensors.items() if n in found and found[n] != tuple(t.shape)]
+    other = [f"{n} {found[n]} for {tuple(t.shape)}" for n, t in tensors.items()
+             if n in found and found[n] != tuple(t.shape)]
     problems = [f"{len(v)} {what} (first {v[0]})" for v, what in ((missing, "tensors missing"), (extra, "tensors "
                 "the model has not"), (other, "tensors of another shape")) if v]
     if problems:

@@ -81,7 +81,8 @@ def _read_member(archive: zipfile.ZipFile, name: str, archive_bytes: int, spec: 
             dims, kinds = spec
             if dtype.kind not in kinds or dtype.fields is not None or dtype.itemsize > 8:
                 raise _Refused(f"has dtype {dtype}, expected {' or '.join(_KIND_WORDS[k] for k in kinds)}")
-            if len(shape) != len(dims) or any(n != d if isinstance(d, int) else n not in d for n, d in zip(shape, dims)):
+            fits = [n == d if isinstance(d, int) else n in d for n, d in zip(shape, dims)]
+            if len(shape) != len(dims) or not all(fits):
                 raise _Refused(f"has shape {shape}, expected {_shape_words(dims)}")
         if dtype.hasobject:
             raise _Refused("holds Python objects, which loading would unpickle")

@@ -360,7 +360,8 @@ def _load_whole(directory: Path, dtype: torch.dtype):
     with torch.device("meta"):
         check_weights_fit(weights, Qwen2_5_VLForConditionalGeneration._from_config(config), by_name=False)
     with _quiet_transformers():
-        model, info = Qwen2_5_VLForConditionalGeneration.from_pretrained(directory, dtype=dtype, output_loading_info=True)
+        model, info = Qwen2_5_VLForConditionalGeneration.from_pretrained(directory, dtype=dtype,
+                                                                         output_loading_info=True)
     problems = [f"{len(keys)} {what} (first {sorted(keys)[0]})" for what, keys in (
         ("tensors missing", info["missing_keys"]), ("tensors the model has not", info["unexpected_keys"])) if keys]
     if problems:
