@@ -152,17 +152,15 @@ def actor_check(data: Path, baseline: str | None, folders: dict[str, str]) -> tu
 
 
 def render_check(image_size: int) -> tuple[str, dict]:
-    env = TaskEnv(TASK, EnvConfig(cameras=CameraConfig(image_size), use_egl=not ARGS.tiny))
+    renderer = "tiny" if ARGS.tiny else "egl"
+    env = TaskEnv(TASK, EnvConfig(cameras=CameraConfig(image_size), renderer=renderer))  # an egl that fails says so
     env.reset(0)
     env.observe()
     start = time.perf_counter()
     for _ in range(5):
         env.observe()
     seconds = (time.perf_counter() - start) / 5
-    renderer = env.world.renderer
     env.close()
-    if not ARGS.tiny and renderer != "egl":
-        raise SystemExit("error: the EGL renderer did not load (pybullet's eglRenderer plugin)")
     return f"observation rendering ({renderer}, 4 cameras of {image_size} px)", {"s_per_observation": seconds}
 
 

@@ -109,6 +109,8 @@ CHECKPOINT_OPTION = typer.Option(None, help="rvt2: the baseline's run folder (`c
 DEVICE_OPTION = typer.Option("auto", help="where the policy's models run: auto (CUDA if there is one) | cpu | cuda")
 DECODING_HELP = ("clap: the planner's decoding: grammar (constrained to the answer's grammar, every answer parses) "
                  "| free (plain generation, strict parsing: measures the raw parse rate)")
+RENDERER_HELP = ("what draws the camera images: tiny (PyBullet's CPU renderer) | egl (its EGL plugin: OpenGL on a "
+                 "GPU, else a software rasteriser); their pixels differ, so it is recorded")
 LEVEL_HELP = f"GemBench level: {LEVEL_FORMS} (default train); exclusive with --tasks"
 TASKS_HELP = "variations or task names, comma separated; exclusive with --level"
 RAY_HELP = ("run the units as Ray tasks at this Ray address instead of --workers: local (a Ray on this machine), "
@@ -141,6 +143,7 @@ def collect(
     seed: Optional[int] = typer.Option(None, help="first seed; episode i uses seed + i (default 0)"),
     workers: Optional[int] = typer.Option(None, help="worker processes, each with its own PyBullet client"),
     image_size: Optional[int] = typer.Option(None, help="camera resolution in pixels (default 256)"),
+    renderer: Optional[str] = typer.Option(None, help=RENDERER_HELP + " (default tiny)"),
     followup_observations: Optional[int] = typer.Option(None, help="m: observations kept after each keyframe (default 5)"),
     object_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes per variation instead of demonstrations"),
     library_scenes: Optional[int] = typer.Option(None, help="record N object-position scenes of the object library "
@@ -156,7 +159,7 @@ def collect(
 
     cfg = resolve_config(CollectConfig, config, level=level, tasks=parse_names(tasks),
                          episodes_per_variation=episodes_per_variation, seed=seed, workers=workers,
-                         image_size=image_size, followup_observations=followup_observations,
+                         image_size=image_size, renderer=renderer, followup_observations=followup_observations,
                          object_scenes=object_scenes, library_scenes=library_scenes,
                          ray=ray)
     def report_damaged(file: str, why: str) -> None:
@@ -198,6 +201,8 @@ def rollout(
     video_size: int = typer.Option(256, min=16, max=1024, help="video resolution in pixels"),
     image_size: Optional[int] = typer.Option(None, min=16, max=1024, help="camera resolution the policy sees (default: "
                                              "its training data's, 256 for the expert; another size is refused)"),
+    renderer: Optional[str] = typer.Option(None, help=RENDERER_HELP + " (default: the policy's training data's, tiny "
+                                           "for the expert; another renderer is refused)"),
     save_clouds: Optional[Path] = typer.Option(None, help="write each step's fused point cloud and keypoint here as "
                                                           "PLY files (open3d, MeshLab); a new or empty folder"),
 ):
@@ -214,7 +219,8 @@ def rollout(
     from clap_core.tasks.env import EnvConfig, TaskEnv
     from clap_core.tasks.registry import resolve_with_reason
 
-    from clap_core.policy.registry import policy_image_size
+    from clap_core.policy.registry import policy_camera_setting
+    from clap_core.sim.world import check_renderer
 
     check_seed(seed, "--seed")
     if camera not in STATIC_CAMERAS:
@@ -228,7 +234,10 @@ def rollout(
         raise UsageError(f"unknown policy {policy!r}; available: {', '.join(POLICIES)}")
     variation, reason = resolve_with_reason(task)
     check_decoding(decoding)
-    image_size = policy_image_size(policy, {"planner": planner, "actor": actor, "checkpoint": checkpoint}, image_size)
+    runs = {"planner": planner, "actor": actor, "checkpoint": checkpoint}
+    image_size = policy_camera_setting(policy, runs, "image_size", image_size)
+    renderer = policy_camera_setting(policy, runs, "renderer", renderer)
+    check_renderer(renderer)  # before the models load
     device = resolve_device(device)
     chosen = make_policy(policy, device=device, decoding=decoding, planner=planner, actor=actor, checkpoint=checkpoint)
     if policy == "expert":
@@ -238,7 +247,7 @@ def rollout(
         console.print(Text(f"{'free text' if reason.free_text else 'task'} read as {reason.explain()}"), soft_wrap=True)
     # free text goes to the policy as typed; the scene is the closest variation's
     told = task if reason is not None and reason.free_text and policy != "expert" else None
-    env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size)))
+    env = TaskEnv(variation, EnvConfig(cameras=CameraConfig(image_size), renderer=renderer))
     video = VideoRecorder(env, camera, fps, video_size, panel=chosen.video_panel) if render else None
     clouds = CloudRecorder(save_clouds, env, chosen) if save_clouds else None
     result = run_episode(env, chosen, seed, max_steps, after_reset=video.attach if video else None, instruction=told,
@@ -313,6 +322,8 @@ def evaluate(
     videos: Optional[int] = typer.Option(None, help="keep mp4s of the first K episodes per variation"),
     image_size: Optional[int] = typer.Option(None, help="camera resolution the policy sees (default: its training "
                                                          "data's, 256 for the expert; another size is refused)"),
+    renderer: Optional[str] = typer.Option(None, help=RENDERER_HELP + " (default: the policy's training data's, tiny "
+                                           "for the expert; another renderer is refused)"),
     out: Optional[Path] = typer.Option(None, help="results folder (default runs/eval/POLICY-LEVEL); resumed, or extended to more "
                                                     "episodes or seeds, if it exists"),
     config: Optional[Path] = typer.Option(None, help="YAML file with EvalConfig fields; flags override it"),
@@ -324,8 +335,8 @@ def evaluate(
 
     cfg = resolve_config(EvalConfig, config, level=level, tasks=parse_names(tasks), policy=policy,
                          seeds=parse_seed_list(seeds), episodes=episodes, max_steps=max_steps, workers=workers, videos=videos,
-                         image_size=image_size, planner=planner, actor=actor, checkpoint=checkpoint, device=device,
-                         decoding=decoding, ray=ray, model_servers=model_servers)
+                         image_size=image_size, renderer=renderer, planner=planner, actor=actor, checkpoint=checkpoint,
+                         device=device, decoding=decoding, ray=ray, model_servers=model_servers)
     out = out or Path("runs/eval") / f"{cfg.policy}-{'custom' if cfg.tasks else cfg.level}"
     def report(message: str) -> None:
         console.print(Text.assemble(("repaired ", "yellow"), message), soft_wrap=True)

@@ -17,6 +17,7 @@ from ..folder_lock import FolderLock
 from ..parallel import run_jobs
 from ..provenance import provenance
 from ..sim.cameras import CAMERA_NAMES, IMAGE_SIZES, CameraConfig
+from ..sim.world import check_renderer
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.object_library import LIBRARY_ID
 from ..tasks.registry import select_variations
@@ -36,6 +37,7 @@ class CollectConfig:
     workers: int = 1
     image_size: int = 256
     cameras: tuple[str, ...] = CAMERA_NAMES
+    renderer: str = "tiny"  # clap_core.sim.world.RENDERERS: tiny (PyBullet's CPU renderer) | egl
     followup_observations: int = 5
     followup_interval_s: float = 0.05
     object_scenes: int = 0  # > 0: record this many object-position scenes per variation instead of demonstrations
@@ -67,6 +69,7 @@ class CollectConfig:
         if self.library_scenes and (self.object_scenes or self.tasks):
             raise UsageError("library_scenes records the object library's own scenes: it takes no tasks and no object_scenes")
         check_at_least("image_size", self.image_size, IMAGE_SIZES.start, IMAGE_SIZES.stop - 1)
+        check_renderer(self.renderer)
         check_ray(self.ray, self.workers)
 
 
@@ -79,7 +82,7 @@ class EpisodeOutcome:
 
 
 def _env_config(config: CollectConfig) -> EnvConfig:
-    return EnvConfig(cameras=CameraConfig(config.image_size, config.cameras))
+    return EnvConfig(cameras=CameraConfig(config.image_size, config.cameras), renderer=config.renderer)
 
 
 def _collect_one(args) -> tuple[EpisodeOutcome, dict | None]:

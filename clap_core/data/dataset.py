@@ -17,6 +17,7 @@ from typing import Iterator
 
 from ..errors import CorruptDataError, UsageError
 from ..sim.cameras import CAMERA_NAMES, IMAGE_SIZES
+from ..sim.world import RENDERERS
 from ..files import append_jsonl, read_jsonl, repair_jsonl, write_json_atomic, write_jsonl_atomic
 from .archive import FORMAT_VERSION, read_archive
 from .episode import Episode, Layout, episode_filename, read_episode
@@ -24,7 +25,13 @@ from .object_scenes import ObjectScene, object_scene_filename, read_object_scene
 
 META, FAILED = "meta.json", "failed.jsonl"
 INDEX = {"episodes": "episodes.jsonl", "object_scenes": "object_scenes.jsonl"}
-CAMERA_SETTINGS = ("image_size", "cameras")
+CAMERA_SETTINGS = ("image_size", "cameras", "renderer")
+
+
+def camera_settings(config: dict) -> dict:
+    """A collection config's CAMERA_SETTINGS, as meta.json holds it; a dataset collected before the renderer was
+    recorded was drawn by TinyRenderer, the only one then."""
+    return {k: config.get(k) for k in CAMERA_SETTINGS} | {"renderer": config.get("renderer", "tiny")}
 
 
 class Dataset:
@@ -41,10 +48,10 @@ class Dataset:
         ds = cls(root)
         meta_path = ds.root / META
         meta = ds.meta() if meta_path.exists() else {"format_version": FORMAT_VERSION, "configs": {}}
-        for other in meta["configs"].values():
-            if any(other.get(k) != config.get(k) for k in CAMERA_SETTINGS):
-                raise UsageError(f"{ds.root} holds data collected with other camera settings "
-                                f"({other.get('image_size')} px, {other.get('cameras')}); use another folder")
+        for other in map(camera_settings, meta["configs"].values()):
+            if other != camera_settings(config):
+                raise UsageError(f"{ds.root} holds data collected with other camera settings ({other['image_size']} "
+                                 f"px, {other['cameras']}, renderer {other['renderer']}); use another folder")
         if kind not in meta["configs"]:
             meta["configs"][kind] = config
             ds.root.mkdir(parents=True, exist_ok=True)
@@ -88,6 +95,9 @@ class Dataset:
                                        f"{IMAGE_SIZES.start}..{IMAGE_SIZES.stop - 1}, got {size!r}")
             if cameras is not None and (not isinstance(cameras, list) or not set(cameras) <= set(CAMERA_NAMES)):
                 raise CorruptDataError(f"{path}: {kind}'s cameras must be among {', '.join(CAMERA_NAMES)}, got {cameras!r}")
+            if camera_settings(config)["renderer"] not in RENDERERS:
+                raise CorruptDataError(f"{path}: {kind}'s renderer must be one of {', '.join(RENDERERS)}, "
+                                       f"got {config['renderer']!r}")
         return meta
 
     def layout(self, kind: str = "episodes") -> Layout:

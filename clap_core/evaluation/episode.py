@@ -37,7 +37,6 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
         env.reset(seed)
     except SceneError as e:  # the same seed fails for every policy, so comparisons stay fair
         return EpisodeResult(env.task.id, seed, False, 0, f"scene_error: {e}", time.perf_counter() - start)
-    observation = env.observe(render)
     policy.reset(env)  # before after_reset: a video's first frame must not show the last episode's plan
     if after_reset is not None:
         after_reset()
@@ -49,6 +48,8 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
         if len(history.steps) >= max_steps:
             reason = f"step_limit: {max_steps} actions without success"
             break
+        # rendered only for a decision: the scene an episode ends on is no policy's to read
+        observation = env.observe(render)
         decision = policy.act(observation, instruction or env.instruction, history)
         if decision is None:
             reason = policy.stop_reason()
@@ -61,7 +62,6 @@ def run_episode(env: TaskEnv, policy: Policy, seed: int, max_steps: int = 25,
         if not result.ok:
             reason = result.reason
             break
-        observation = env.observe(render)
     success = env.success()
     return EpisodeResult(env.task.id, seed, success, len(history.steps), "" if success else reason,
                          time.perf_counter() - start, [s.step_instruction for s in history.steps],

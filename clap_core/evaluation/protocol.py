@@ -32,9 +32,10 @@ from ..validation import (check_at_least, check_model_servers, check_ray, check_
                           prepare_output_dir, resolve_device)
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
-from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy, policy_image_size,
-                               served_options)
+from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy,
+                               policy_camera_setting, served_options)
 from ..sim.cameras import IMAGE_SIZES, CameraConfig
+from ..sim.world import check_renderer
 from ..tasks.env import EnvConfig, process_env
 from ..tasks.registry import level_of, select_variations
 from ..parallel import run_jobs
@@ -49,7 +50,9 @@ SERVED = "model_servers.jsonl"  # a line per session run with model servers: wha
 RAY_GPU_SHARE = 0.25
 # settings that must match for a results folder to be resumed or extended: the same policy, checkpoints and
 # protocol (episodes and seeds may grow)
-SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "max_steps", "image_size")
+SAME_RUN = ("policy", "planner", "actor", "checkpoint", "decoding", "max_steps", "image_size", "renderer")
+# what a config.json written before a setting was recorded ran with
+UNRECORDED = {"renderer": "tiny"}
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,7 @@ class EvalConfig:
     workers: int = 1
     videos: int = 0  # keep mp4s of the first K episodes of each variation (first seed)
     image_size: int | None = None  # camera px; None: what the policy's models were trained on (else 256)
+    renderer: str | None = None  # tiny | egl (clap_core.sim.world); None: the policy's training data's (else tiny)
     # the run folders the policy is built from: planner and actor (or "oracle") for clap, checkpoint for rvt2
     planner: str | None = None
     actor: str | None = None
@@ -91,7 +95,10 @@ class EvalConfig:
             if value is not None:
                 object.__setattr__(self, name, str(value) if str(value) == ORACLE else recorded_path(value))
         check_policy_options(self.policy, self.policy_options())
-        object.__setattr__(self, "image_size", policy_image_size(self.policy, self.policy_options(), self.image_size))
+        for setting in ("image_size", "renderer"):
+            object.__setattr__(self, setting, policy_camera_setting(self.policy, self.policy_options(), setting,
+                                                                    getattr(self, setting)))
+        check_renderer(self.renderer)
         object.__setattr__(self, "device", resolve_device(self.device))
         check_decoding(self.decoding)
         check_ray(self.ray, self.workers)
@@ -193,7 +200,7 @@ def _policy(config: EvalConfig, policy_factory, server=None) -> Policy:
 def _run_job(args, server=None) -> tuple[EpisodeJob, EpisodeResult]:
     job, config, policy_factory = args
     policy = _policy(config, policy_factory, server)
-    env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size)))
+    env = process_env(job.variation, EnvConfig(cameras=CameraConfig(config.image_size), renderer=config.renderer))
     video = VideoRecorder(env, size=min(config.image_size, 256), panel=policy.video_panel) if job.video else None
     result = run_episode(env, policy, scene_seed(job.seed, job.episode), config.max_steps,
                          after_reset=video.attach if video else None)
@@ -260,7 +267,8 @@ def evaluate(out_dir: Path, config: EvalConfig, policy_factory: Callable[[], Pol
     lock = FolderLock(prepare_output_dir(out_dir, "results folder"), "results folder").acquire()
     try:
         previous = read_saved_config(out_dir)
-        if previous is not None and {k: previous.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:
+        saved = None if previous is None else UNRECORDED | previous
+        if saved is not None and {k: saved.get(k) for k in SAME_RUN} != {k: resolved[k] for k in SAME_RUN}:
             raise UsageError(f"{out_dir} holds an evaluation with other settings ({out_dir / CONFIG}); use another --out")
         if previous is not None and previous.get("episodes", 0) > config.episodes:
             raise UsageError(f"{out_dir} holds {previous['episodes']} episodes per variation and seed; ask for at "

@@ -56,15 +56,18 @@ def describe_policy(name: str, options: dict) -> dict:
     return described
 
 
-DEFAULT_IMAGE_SIZE = 256
+# what a policy's cameras are when its training data cannot be read (the expert, an oracle half, data elsewhere)
+DEFAULT_CAMERAS = {"image_size": 256, "renderer": "tiny"}
+CAMERA_WORDS = {"image_size": "{} px cameras", "renderer": "images of the {} renderer"}
 
 
-def trained_image_sizes(name: str, options: dict) -> dict[str, tuple[int, str]]:
-    """For each run folder of the policy: (the camera resolution of the dataset it was trained on, that
-    dataset), where the dataset's meta.json can still be read (from the run's config.json; nothing loaded)."""
-    from ..data.dataset import Dataset
+def trained_cameras(name: str, options: dict) -> dict[str, tuple[dict, str]]:
+    """For each run folder of the policy: (the camera settings of the dataset it was trained on, as
+    clap_core.data.dataset.camera_settings gives them, that dataset), where the dataset's meta.json can still be
+    read (from the run's config.json; nothing loaded)."""
+    from ..data.dataset import Dataset, camera_settings
 
-    sizes = {}
+    trained = {}
     for key, value in check_policy_options(name, options).items():
         data_dir = read_config(value).get("job", {}).get("data_dir") if value != ORACLE else None
         if data_dir is None:
@@ -72,27 +75,27 @@ def trained_image_sizes(name: str, options: dict) -> dict[str, tuple[int, str]]:
         try:
             configs = Dataset(data_dir).meta()["configs"]
         except (ClapError, OSError):
-            continue  # the data is not on this machine: the size cannot be checked
-        size = configs.get("episodes", next(iter(configs.values()), {})).get("image_size")
-        if isinstance(size, int):
-            sizes[key] = (size, data_dir)
-    return sizes
+            continue  # the data is not on this machine: its cameras cannot be checked
+        trained[key] = (camera_settings(configs.get("episodes", next(iter(configs.values()), {}))), data_dir)
+    return trained
 
 
-def policy_image_size(name: str, options: dict, requested: int | None) -> int:
-    """The camera resolution to run the policy at: its models' training data's (256 when unknown) when
-    none is asked for; a size other than the one the models were trained on is refused, not run silently."""
-    sizes = trained_image_sizes(name, options)
-    if len({size for size, _ in sizes.values()}) > 1:
-        raise UsageError("the policy's models were trained on cameras of different sizes ("
-                         + ", ".join(f"--{k} on {d}: {size} px" for k, (size, d) in sizes.items()) + ")")
-    if not sizes:
-        return requested or DEFAULT_IMAGE_SIZE
-    key, (size, data_dir) = next(iter(sizes.items()))
-    if requested is not None and requested != size:
-        raise UsageError(f"--image-size {requested}: the --{key} run {options[key]} was trained on {size} px "
-                         f"cameras ({data_dir}); evaluate it at --image-size {size} (or leave the option out)")
-    return size
+def policy_camera_setting(name: str, options: dict, setting: str, requested):
+    """The camera `setting` (image_size | renderer) to run the policy with: its models' training data's
+    (DEFAULT_CAMERAS' when unknown) when none is asked for; another than the models were trained on is refused,
+    not run silently (a renderer's pixels differ from the other's as much as another size's)."""
+    trained = {key: (cameras[setting], data_dir) for key, (cameras, data_dir) in trained_cameras(name, options).items()}
+    words, flag = CAMERA_WORDS[setting], f"--{setting.replace('_', '-')}"
+    if len({value for value, _ in trained.values()}) > 1:
+        raise UsageError("the policy's models were trained on different cameras ("
+                         + ", ".join(f"--{k} on {d}: {words.format(v)}" for k, (v, d) in trained.items()) + ")")
+    if not trained:
+        return DEFAULT_CAMERAS[setting] if requested is None else requested
+    key, (value, data_dir) = next(iter(trained.items()))
+    if requested is not None and requested != value:
+        raise UsageError(f"{flag} {requested}: the --{key} run {options[key]} was trained on {words.format(value)} "
+                         f"({data_dir}); evaluate it with {flag} {value} (or leave the option out)")
+    return value
 
 
 def served_options(name: str, options: dict) -> list[str]:

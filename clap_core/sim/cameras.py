@@ -30,11 +30,13 @@ NEAR, FAR = 0.01, 4.0
 
 # Where each renderer samples pixel (j, i), as (j, i) + offset in the ideal pinhole image (principal point
 # at the image centre), keyed by `World.renderer`. "tiny" (ER_TINY_RENDERER, the default): measured, see
-# the module docstring. "egl" (the EGL plugin, `World(use_egl=True)`, which then draws every image): the
+# the module docstring. "egl" (the EGL plugin, `World(renderer="egl")`, which then draws every image): the
 # OpenGL pixel centre, measured only on Mesa's llvmpipe, whose 16-bit depth buffer limits the measurement
 # to about +-0.15 px (and the points to about 0.3 mm); unverified on GPU drivers. tests/sim/test_cameras.py
 # checks both.
 SAMPLE_OFFSETS = {"tiny": (0.0, 1.0), "egl": (0.5, 0.5)}
+# getCameraImage's renderer argument by `World.renderer` (a loaded EGL plugin draws whatever it says)
+PYBULLET_RENDERERS = {"tiny": pb.ER_TINY_RENDERER, "egl": pb.ER_BULLET_HARDWARE_OPENGL}
 
 
 @dataclass(frozen=True)
@@ -122,13 +124,14 @@ class Cameras:
         return _look_at(eye, target, rot @ np.array([-1.0, 0.0, 0.0]))
 
     def render(self, name: str) -> CameraFrame:
+        self.world.check_drawable()
         size, spec = self.config.image_size, STATIC_CAMERAS[name]
         cam_to_world = self.extrinsics(name)
         eye, z_axis, y_axis = cam_to_world[:3, 3], cam_to_world[:3, 2], cam_to_world[:3, 1]
         view = pb.computeViewMatrix(eye, eye + z_axis, -y_axis, physicsClientId=self.world.client)
         proj = pb.computeProjectionMatrixFOV(spec.fov_deg, 1.0, NEAR, FAR, physicsClientId=self.world.client)
         _, _, rgba, zbuf, seg = pb.getCameraImage(
-            size, size, view, proj, renderer=pb.ER_TINY_RENDERER,
+            size, size, view, proj, renderer=PYBULLET_RENDERERS[self.world.renderer],
             flags=pb.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=self.world.client,
         )
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(size, size, 4)

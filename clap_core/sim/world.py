@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
+import os
+import sys
 from dataclasses import dataclass
 from typing import Callable
 
@@ -9,6 +13,7 @@ import numpy as np
 import pybullet as pb
 import pybullet_data
 
+from ..errors import UsageError
 from .assets import box_urdf, load_urdf
 
 TABLE_HEIGHT = 0.752  # table top z, as in RLBench, so that GemBench's scene bounds apply unchanged
@@ -24,21 +29,60 @@ class PhysicsConfig:
     settle_steps: int = 120
 
 
+# what draws the camera images: PyBullet's CPU TinyRenderer (the default), or its EGL plugin (OpenGL: a GPU's
+# driver, else Mesa's software rasteriser). Their pixels differ (bench/results/render.md), so a dataset and an
+# evaluation record theirs.
+RENDERERS = ("tiny", "egl")
+
+# PyBullet's EGL plugin makes a client's OpenGL context current only when it creates it (pybullet 3.2.7), so every
+# client of a process draws with the context made last, which holds the shapes loaded since: a client draws its
+# scene right only if it was loaded after the newest EGL client was made (World.reset reloads it), and every client
+# draws wrong (the last image again, or a segfault) once one has disconnected, which leaves no context current.
+# So a scene older than the newest client refuses to be drawn, and an EGL client disconnects with the last one.
+_egl_clients_made = 0
+_live_egl_clients: set[int] = set()
+_closed_egl_clients: list[int] = []
+
+
+@contextlib.contextmanager
+def _silenced_output():
+    """Nothing on this process's stdout and stderr, C code's included: the EGL plugin prints its OpenGL banner
+    when it loads, a vendor line on its first images and another when it closes, which would fill a progress
+    line's terminal or log for every client."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+def check_renderer(renderer: str) -> None:
+    """A UsageError unless `renderer` works here: one of RENDERERS (egl: if a client loads its plugin)."""
+    if renderer != "tiny":
+        World(renderer=renderer).close()
+
+
 class World:
-    """Owns a PyBullet client in DIRECT mode. Every pybullet call of the project goes through `self.client`."""
+    """Owns a PyBullet client in DIRECT mode. Every pybullet call of the project goes through `self.client`.
+    `renderer` (RENDERERS) draws its camera images; an egl that cannot load is a UsageError."""
 
-    def __init__(self, physics: PhysicsConfig = PhysicsConfig(), use_egl: bool = False):
+    def __init__(self, physics: PhysicsConfig = PhysicsConfig(), renderer: str = "tiny"):
+        if renderer not in RENDERERS:
+            raise UsageError(f"unknown renderer {renderer!r}; available: tiny (PyBullet's CPU renderer, the default), "
+                             "egl (its EGL plugin: OpenGL on a GPU, else a software rasteriser)")
         self.physics = physics
+        self.renderer = renderer  # the cameras' intrinsics depend on it: clap_core.sim.cameras.SAMPLE_OFFSETS
         self.client = pb.connect(pb.DIRECT)
-        # which renderer draws the camera images: the EGL plugin, once loaded, takes every getCameraImage call
-        # (the cameras' intrinsics depend on it: clap_core.sim.cameras.SAMPLE_OFFSETS)
-        self.renderer = "tiny"
-        if use_egl:  # GPU rendering where a GPU exists; the CPU TinyRenderer is the default
-            import pkgutil
-
-            egl = pkgutil.get_loader("eglRenderer")
-            if pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=self.client) >= 0:
-                self.renderer = "egl"
+        if renderer == "egl":
+            self._load_egl()
         self.bodies: dict[str, int] = {}
         self.descriptions: dict[str, str] = {}
         self.step_callbacks: list[Callable[[], None]] = []
@@ -61,6 +105,7 @@ class World:
         self.bodies = {}
         self.descriptions: dict[str, str] = {}
         self.sim_time = 0.0
+        self.scene_context = _egl_clients_made  # the EGL context that holds this scene's shapes
         floor = pb.loadURDF("plane.urdf", physicsClientId=c)
         self.add("floor", floor)
         tx, ty = TABLE_SIZE
@@ -73,9 +118,44 @@ class World:
         pb.changeDynamics(table, -1, lateralFriction=0.6, physicsClientId=c)
         self.add("table", table)
 
+    def check_drawable(self) -> None:
+        """A RuntimeError where the EGL plugin would draw this client's scene wrong (see _egl_clients_made)."""
+        if self.renderer == "egl" and self.scene_context != _egl_clients_made:
+            raise RuntimeError("another EGL World was made since this one's scene was loaded, and PyBullet's EGL "
+                               "plugin draws every client with the newest one's OpenGL context: reset() it first")
+
+    def _load_egl(self) -> None:
+        global _egl_clients_made
+        # Mesa's software rasteriser loads its own LLVM, and triton (torch's compiler, loaded with transformers'
+        # models) then segfaults on import, its bundled LLVM clashing with Mesa's; imported first, both work
+        if importlib.util.find_spec("triton") is not None:
+            import triton  # noqa: F401
+        spec = importlib.util.find_spec("eglRenderer")  # the plugin pybullet's wheel ships
+        with _silenced_output():
+            loaded = spec is not None and pb.loadPlugin(spec.origin, "_eglRendererPlugin",
+                                                        physicsClientId=self.client) >= 0
+            for _ in range(2 if loaded else 0):  # the images that print the vendor line
+                pb.getCameraImage(1, 1, physicsClientId=self.client)
+        if not loaded:
+            pb.disconnect(self.client)
+            self.client = None
+            raise UsageError("the egl renderer does not load here (PyBullet's eglRenderer plugin found no EGL "
+                             "library or driver); use --renderer tiny, PyBullet's CPU renderer")
+        _egl_clients_made += 1
+        _live_egl_clients.add(self.client)
+
     def close(self) -> None:
         if self.client is not None and pb.isConnected(self.client):
-            pb.disconnect(self.client)
+            if self.renderer != "egl":
+                pb.disconnect(self.client)
+            else:
+                _live_egl_clients.discard(self.client)
+                _closed_egl_clients.append(self.client)
+                if not _live_egl_clients:
+                    with _silenced_output():
+                        for client in _closed_egl_clients:
+                            pb.disconnect(client)
+                    _closed_egl_clients.clear()
         self.client = None
 
     def __del__(self):

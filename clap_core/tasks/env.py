@@ -27,7 +27,7 @@ class EnvConfig:
     cameras: CameraConfig = field(default_factory=CameraConfig)
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     motion: MotionConfig = field(default_factory=MotionConfig)
-    use_egl: bool = False
+    renderer: str = "tiny"  # clap_core.sim.world.RENDERERS
 
 
 @dataclass
@@ -46,7 +46,7 @@ class TaskEnv:
     def __init__(self, task: Task | str, config: EnvConfig = EnvConfig()):
         self.task = make_task(task) if isinstance(task, str) else task
         self.config = config
-        self.world = World(config.physics, use_egl=config.use_egl)
+        self.world = World(config.physics, renderer=config.renderer)
         self.robot: Panda | None = None
         self.planner: MotionPlanner | None = None
         self.cameras: Cameras | None = None

@@ -91,6 +91,9 @@ BAD_INVOCATIONS = [
      "--ray and --workers are exclusive"),
     (["export", "{tmp}/missing", "{tmp}/out"], 2, "dataset folder"),
     (["export", "{tmp}", "{tmp}/out", "--format", "rlds"], 2, "unknown export format 'rlds'"),
+    (["collect", "{tmp}/ds", "--tasks", "push_button+4", "--renderer", "opengl"], 2, "unknown renderer 'opengl'"),
+    (["evaluate", "--tasks", "push_button+0", "--renderer", "opengl"], 2, "unknown renderer 'opengl'"),
+    (["rollout", "--task", "push_button+0", "--renderer", "opengl"], 2, "unknown renderer 'opengl'"),
 ]
 
 
@@ -112,6 +115,16 @@ def test_bad_invocation_is_one_line_and_writes_nothing(tmp_path, monkeypatch, ar
     assert "Traceback" not in result.output
     assert tree(tmp_path) == before
     assert not os.path.exists("/proc/x")
+
+
+@pytest.mark.parametrize("command", ["collect {tmp}/ds --tasks push_button+4", "evaluate --tasks push_button+0",
+                                     "rollout --task push_button+0"])
+def test_an_egl_renderer_that_does_not_load_is_one_line_and_writes_nothing(tmp_path, monkeypatch, command):
+    from clap_core.sim import world
+
+    monkeypatch.setattr(world.pb, "loadPlugin", lambda *args, **kwargs: -1)  # as where no EGL library or driver is
+    test_bad_invocation_is_one_line_and_writes_nothing(tmp_path, monkeypatch, command.split() + ["--renderer", "egl"],
+                                                       2, "the egl renderer does not load here")
 
 
 def test_rollout_expert_writes_video(tmp_path):

@@ -63,6 +63,33 @@ def test_rerun_with_other_camera_settings_is_refused(dataset):
         collect(dataset, CollectConfig(tasks=("push_button+0",), episodes_per_variation=1, image_size=64))
 
 
+def test_the_renderer_is_a_camera_setting_another_one_may_not_extend(dataset, tmp_path):
+    config = Dataset(dataset).meta()["configs"]["episodes"]
+    assert config["renderer"] == "tiny"
+    (tmp_path / "meta.json").write_text((dataset / "meta.json").read_text())
+    with pytest.raises(UsageError, match=r"other camera settings \(32 px, .*renderer tiny\)"):
+        Dataset.create(tmp_path, "object_scenes", config | {"renderer": "egl"})
+
+
+def test_a_dataset_collected_before_the_renderer_was_recorded_was_drawn_by_tiny(dataset, tmp_path):
+    meta = json.loads((dataset / "meta.json").read_text())
+    legacy = meta["configs"]["episodes"]
+    del legacy["renderer"]
+    (tmp_path / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(UsageError, match="renderer tiny"):
+        Dataset.create(tmp_path, "object_scenes", legacy | {"renderer": "egl"})
+    Dataset.create(tmp_path, "object_scenes", legacy | {"renderer": "tiny"})  # the same settings: extended
+    assert Dataset(tmp_path).meta()["configs"]["object_scenes"]["renderer"] == "tiny"
+
+
+def test_an_unknown_renderer_in_meta_json_is_corrupt_data(dataset, tmp_path):
+    meta = json.loads((dataset / "meta.json").read_text())
+    meta["configs"]["episodes"]["renderer"] = "opengl"
+    (tmp_path / "meta.json").write_text(json.dumps(meta))
+    with pytest.raises(CorruptDataError, match="episodes's renderer must be one of tiny, egl, got 'opengl'"):
+        Dataset(tmp_path).meta()
+
+
 def test_truncated_episode_file_is_reported_by_name(dataset, tmp_path):
     row = Dataset(dataset).index()[0]
     data = (dataset / row["file"]).read_bytes()

@@ -128,3 +128,48 @@ def test_the_device_defaults_to_auto_and_cuda_without_one_is_refused():
     if not torch.cuda.is_available():
         with pytest.raises(ClapError, match="no CUDA device"):
             EvalConfig(**SMALL, device="cuda")
+
+
+def test_the_renderer_is_recorded_and_a_folder_from_before_it_was_ran_tiny(tmp_path):
+    one = dict(tasks=("push_button+0",), seeds=(200,), image_size=32)
+    list(evaluate(tmp_path, EvalConfig(**one, episodes=1))[1])
+    config = json.loads((tmp_path / "config.json").read_text())
+    assert config["renderer"] == "tiny"
+    (tmp_path / "config.json").write_text(json.dumps(config | {"renderer": "egl"}))
+    with pytest.raises(ClapError, match="other settings"):
+        evaluate(tmp_path, EvalConfig(**one, episodes=1))
+    del config["renderer"]  # as an evaluation wrote it before the renderer was recorded
+    (tmp_path / "config.json").write_text(json.dumps(config))
+    remaining, results = evaluate(tmp_path, EvalConfig(**one, episodes=2))
+    assert remaining == 1 and len(list(results)) == 1
+
+
+def _run_trained_on(tmp_path, camera_settings: dict):
+    """A run folder as training writes it (config.json) whose dataset's meta.json has these camera settings."""
+    from clap_core.data.archive import FORMAT_VERSION
+
+    data, run = tmp_path / "data", tmp_path / "run"
+    data.mkdir()
+    run.mkdir()
+    (data / "meta.json").write_text(json.dumps({"format_version": FORMAT_VERSION, "configs": {"episodes": {
+        "cameras": ["front", "left_shoulder", "right_shoulder", "wrist"], **camera_settings}}}))
+    (run / "config.json").write_text(json.dumps({"kind": "rvt2", "job": {"data_dir": str(data)}}))
+    return run
+
+
+@pytest.mark.parametrize("trained", [{"image_size": 64, "renderer": "tiny"}, {"image_size": 64}],
+                         ids=["tiny", "before-the-renderer-was-recorded"])
+def test_a_policy_trained_on_tiny_images_is_not_evaluated_with_egl(tmp_path, trained):
+    from typer.testing import CliRunner
+
+    from clap_cli.main import app
+
+    run = _run_trained_on(tmp_path, trained)
+    assert EvalConfig(tasks=("push_button+0",), policy="rvt2", checkpoint=str(run)).renderer == "tiny"
+    out = tmp_path / "ev"
+    result = CliRunner().invoke(app, ["evaluate", "--tasks", "push_button+0", "--policy", "rvt2", "--checkpoint",
+                                      str(run), "--renderer", "egl", "--out", str(out)])
+    assert result.exit_code == 2 and not out.exists()
+    assert result.stderr.splitlines() == [f"error: --renderer egl: the --checkpoint run {run} was trained on images of "
+                                          f"the tiny renderer ({tmp_path / 'data'}); evaluate it with --renderer tiny "
+                                          "(or leave the option out)"]

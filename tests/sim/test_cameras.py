@@ -114,14 +114,11 @@ def test_table_points_lie_at_table_height():
     world.close()
 
 
-def test_egl_renderer_samples_pixel_centres():
+def test_egl_renderer_samples_pixel_centres(egl):
     """Where PyBullet's EGL plugin loads (Mesa's llvmpipe here), it draws the cameras' images and samples
     pixel centres: the intrinsics follow, and the points meet the box to its 16-bit depth buffer's
     precision."""
-    world = World(use_egl=True)
-    if world.renderer != "egl":
-        world.close()
-        pytest.skip("PyBullet's EGL plugin does not load here")
+    world = World(renderer="egl")
     box = _tilted_box(world)
     robot = Panda(world)
     frame = Cameras(world, robot.id, CameraConfig(image_size=128, names=("front",))).render("front")
@@ -130,3 +127,28 @@ def test_egl_renderer_samples_pixel_centres():
     tiny_k = intrinsics_matrix(128, STATIC_CAMERAS["front"].fov_deg, "tiny")
     assert np.median(errors) < 5e-4 and np.median(_raycast_errors(world, frame, box, tiny_k)) > 2 * np.median(errors)
     world.close()
+
+
+def test_an_egl_observation_is_close_to_the_tiny_one(egl):
+    """Both renderers on the same scene at 64 px (measured here: bodies 97.7-99.6% pixel for pixel, colours
+    22-25 levels apart on average, as EGL lights and shades otherwise, the cube's mean colour within 15 levels,
+    EGL's table points 0.35 mm from its height, its 16-bit depth buffer's step; bench/results/render.md)."""
+    frames = {}
+    for renderer in ("egl", "tiny"):
+        world = World(renderer=renderer)
+        robot = Panda(world)
+        cube = world.add("cube", load_urdf(world, block_urdf((0.06, 0.06, 0.06), (1, 0, 0, 1)),
+                                           (0.3, 0.1, TABLE_HEIGHT + 0.03)))
+        world.settle()
+        frames[renderer] = Cameras(world, robot.id, CameraConfig(image_size=64)).render_all()
+        table = world.bodies["table"]
+        world.close()
+    for name in CAMERA_NAMES:
+        tiny, egl = frames["tiny"][name], frames["egl"][name]
+        assert np.mean(tiny.object_id == egl.object_id) > 0.97, name
+        assert np.abs(tiny.rgb.astype(int) - egl.rgb).mean() < 32, name
+        if (tiny.object_id == cube).any():
+            assert np.abs(tiny.rgb[tiny.object_id == cube].mean(0) - egl.rgb[egl.object_id == cube].mean(0)).max() < 30
+        points, _ = unproject(egl)
+        on_table = points[(egl.object_id.reshape(-1) == table)[egl.depth.reshape(-1) < 3.99]]
+        assert len(on_table) > 500 and np.median(np.abs(on_table[:, 2] - TABLE_HEIGHT)) < 1e-3, name
