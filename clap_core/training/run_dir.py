@@ -150,7 +150,7 @@ def save_checkpoint(run_dir: Path, write_model, write_state) -> None:
             tmp.mkdir(parents=True)
             write_model(tmp)
             write_state(state_tmp)
-        except OSError:  # a full disk: the previous checkpoint stays as it was
+        except BaseException:  # a full disk, a refused write, an interrupt: the previous checkpoint stays as it was
             state_tmp.unlink(missing_ok=True)  # first: a new state without .model.tmp would mean "swap done"
             shutil.rmtree(tmp, ignore_errors=True)
             raise

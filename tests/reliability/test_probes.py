@@ -218,17 +218,18 @@ def test_a_second_collect_on_a_folder_in_use_exits_2_naming_the_lock_and_the_pro
 # --- typed configs: refused before anything is written, naming the field and the file
 
 @pytest.mark.parametrize("command, text, field", [
-    (["train-actor", "{tmp}/data"], "optim: {steps: 10.5, epochs: null}", "optim.steps"),
-    (["train-actor", "{tmp}/data"], "optim: {steps: true, epochs: null}", "optim.steps"),
-    (["train-actor", "{tmp}/data"], "optim: {batch_size: 2.5}", "optim.batch_size"),
-    (["finetune-planner", "{tmp}/data"], "optim: {epochs: .inf}", "optim.epochs"),
+    (["train-actor", "{data}"], "optim: {steps: 10.5, epochs: null}", "optim.steps"),
+    (["train-actor", "{data}"], "optim: {steps: true, epochs: null}", "optim.steps"),
+    (["train-actor", "{data}"], "optim: {batch_size: 2.5}", "optim.batch_size"),
+    (["finetune-planner", "{data}"], "optim: {epochs: .inf}", "optim.epochs"),
     (["collect", "{tmp}/ds", "--tasks", "push_button+4"], "followup_interval_s: .nan", "followup_interval_s"),
     (["evaluate", "--tasks", "push_button+0", "--out", "{tmp}/eval"], "episodes: 2.5", "episodes"),
 ])
-def test_a_config_value_of_the_wrong_type_is_refused_naming_field_and_file(tmp_path, command, text, field):
+def test_a_config_value_of_the_wrong_type_is_refused_naming_field_and_file(tmp_path, two_task_dataset, command, text,
+                                                                          field):
     config = tmp_path / "config.yaml"
     config.write_text(text + "\n")
-    result = invoke(*[c.format(tmp=tmp_path) for c in command], "--config", config, code=2)
+    result = invoke(*[c.format(tmp=tmp_path, data=two_task_dataset) for c in command], "--config", config, code=2)
     one_error_line(result, f"config field {field} in {config} must be")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["config.yaml"]
 
