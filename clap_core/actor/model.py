@@ -5,7 +5,8 @@ instruction -> the keyframe action, through encoders, RVT-2's multi-view transfo
     prediction = actor.predict(cloud.points, cloud.colors, keypoint, step, gripper_pose, gripper_open)
     prediction.action                                     # world frame
 
-A checkpoint folder (`save_pretrained`): config.json (the ActorConfig), model.safetensors (every weight,
+A checkpoint folder (`save_pretrained`): config.json (the ActorConfig, under model_type clap_actor or clap_rvt2
+as the hub names a model), model.safetensors (every weight,
 encoders included), and one folder per Hugging Face model with its config and tokenizer, so loading needs
 neither the hub nor the original encoder folders.
 """
@@ -37,6 +38,7 @@ from .heads import HeadOutput, RotationGripperHead, TranslationHead
 from .mvt import MultiViewTransformer
 from .rotation import bins_to_quaternion
 
+MODEL_TYPES = {"Actor": "clap_actor", "RVT2": "clap_rvt2"}
 PROPRIO_DIM = 8  # gripper open, gripper position in the views' box (normalised), gripper quaternion
 VIEW_INPUTS = ("rgb", "depth", "xyz", "mask")
 WEIGHTS = "model.safetensors"
@@ -122,7 +124,10 @@ class _Checkpointed(nn.Module):
         save_model(self, str(tmp))
         os.replace(tmp, directory / WEIGHTS)
         tmp = directory / ".config.json.tmp"
-        tmp.write_text(json.dumps({"model": type(self).__name__, "config": config_dict(self.config)}, indent=2))
+        # model_type and architectures: what Hugging Face's hub and readers look for in a config.json to name a model
+        tmp.write_text(json.dumps({"model_type": MODEL_TYPES[type(self).__name__], "architectures": [type(self).__name__],
+                                   "library_name": "clap", "model": type(self).__name__,
+                                   "config": config_dict(self.config)}, indent=2))
         os.replace(tmp, directory / "config.json")
 
     @classmethod

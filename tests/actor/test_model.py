@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -104,6 +106,8 @@ def test_save_and_load_give_identical_outputs_and_predictions(episodes, tiny, tm
     model = job.build_model().eval()
     job.save_model(model, tmp_path / "model")
     assert {p.name for p in (tmp_path / "model").iterdir()} >= {"config.json", "model.safetensors"}
+    saved = json.loads((tmp_path / "model" / "config.json").read_text())  # a type the hub and readers recognise
+    assert (saved["model_type"], saved["architectures"]) == (("clap_rvt2", ["RVT2"]) if baseline else ("clap_actor", ["Actor"]))
     loaded = job.load_model(tmp_path / "model")
     assert type(loaded) is (RVT2 if baseline else Actor)
     with torch.no_grad():
