@@ -194,7 +194,7 @@ def safetensors_shapes(path: Path) -> dict[str, tuple[int, ...]]:
         with safe_open(str(path), "pt") as f:
             return {name: tuple(f.get_slice(name).get_shape()) for name in f.keys()}
     except (OSError, SafetensorError) as e:
-        raise CorruptDataError(f"{path} is no readable safetensors file ({str(e).splitlines()[0][:160]})") from None
+        raise CorruptDataError(f"{path} is damaged: no readable safetensors file ({str(e).splitlines()[0][:160]})") from None
 
 
 def check_weights_fit(path: Path, skeleton, by_name: bool = True) -> None:
