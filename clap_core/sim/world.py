@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import contextlib
 import importlib.util
-import os
-import sys
 from dataclasses import dataclass
 from typing import Callable
 
@@ -14,6 +11,7 @@ import pybullet as pb
 import pybullet_data
 
 from ..errors import UsageError
+from ..quiet import silenced_output
 from .assets import box_urdf, load_urdf
 
 TABLE_HEIGHT = 0.752  # table top z, as in RLBench, so that GemBench's scene bounds apply unchanged
@@ -42,26 +40,6 @@ RENDERERS = ("tiny", "egl")
 _egl_clients_made = 0
 _live_egl_clients: set[int] = set()
 _closed_egl_clients: list[int] = []
-
-
-@contextlib.contextmanager
-def _silenced_output():
-    """Nothing on this process's stdout and stderr, C code's included: the EGL plugin prints its OpenGL banner
-    when it loads, a vendor line on its first images and another when it closes, which would fill a progress
-    line's terminal or log for every client."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
-        yield
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, null):
-            os.close(fd)
 
 
 def check_renderer(renderer: str) -> None:
@@ -131,7 +109,7 @@ class World:
         if importlib.util.find_spec("triton") is not None:
             import triton  # noqa: F401
         spec = importlib.util.find_spec("eglRenderer")  # the plugin pybullet's wheel ships
-        with _silenced_output():
+        with silenced_output():
             loaded = spec is not None and pb.loadPlugin(spec.origin, "_eglRendererPlugin",
                                                         physicsClientId=self.client) >= 0
             for _ in range(2 if loaded else 0):  # the images that print the vendor line
@@ -152,7 +130,7 @@ class World:
                 _live_egl_clients.discard(self.client)
                 _closed_egl_clients.append(self.client)
                 if not _live_egl_clients:
-                    with _silenced_output():
+                    with silenced_output():
                         for client in _closed_egl_clients:
                             pb.disconnect(client)
                     _closed_egl_clients.clear()
