@@ -27,17 +27,19 @@ DEFAULT_TASKS = "push_button+0,pick_and_lift+0,open_drawer+0,stack_blocks+30,clo
 
 
 @contextmanager
-def stopwatch(owner, method: str, totals: dict):
-    """Accumulate the wall time spent in `owner.method` into totals[method], its calls into totals[method + " calls"]."""
+def stopwatch(owner, method: str, totals: dict, label: str | None = None):
+    """Accumulate the wall time spent in `owner.method` into totals[label], its calls into totals[label + " calls"]
+    (label: the method's name unless given, so that several methods can add to one part)."""
     original = getattr(owner, method)
+    label = label or method
 
     def wrapped(*args, **kwargs):
         start = time.perf_counter()
         try:
             return original(*args, **kwargs)
         finally:
-            totals[method] = totals.get(method, 0.0) + time.perf_counter() - start
-            totals[f"{method} calls"] = totals.get(f"{method} calls", 0) + 1
+            totals[label] = totals.get(label, 0.0) + time.perf_counter() - start
+            totals[f"{label} calls"] = totals.get(f"{label} calls", 0) + 1
 
     setattr(owner, method, wrapped)
     try:

@@ -53,6 +53,7 @@ ARGS = _args()
 if ARGS.one:
     pin_threads(int(ARGS.one[2]))
 
+import contextlib  # noqa: E402
 import dataclasses  # noqa: E402
 
 import torch  # noqa: E402
@@ -64,22 +65,17 @@ from clap_core.data.collect import CollectConfig, collect  # noqa: E402
 from clap_core.data.view_cache import ViewCache  # noqa: E402
 from clap_core.geometry import CropZoom  # noqa: E402
 from clap_core.training.loop import EpochBatches, make_optimizer  # noqa: E402
+from bench_sim import stopwatch  # noqa: E402
 
 SPENT: dict[str, float] = defaultdict(float)
 
 
+# the batch production's parts, timed for the whole of this process (a measurement runs in a child of its own)
+INSTRUMENTS = contextlib.ExitStack()
+
+
 def instrument(owner, name: str, label: str) -> None:
-    """Replace `owner.name` by a wrapper that adds the seconds it runs to SPENT[label]."""
-    original = getattr(owner, name)
-
-    def timed(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return original(*args, **kwargs)
-        finally:
-            SPENT[label] += time.perf_counter() - start
-
-    setattr(owner, name, timed)
+    INSTRUMENTS.enter_context(stopwatch(owner, name, SPENT, label))
 
 
 for module, reader in ((trajectories, "read_observation"), (object_positions, "read_object_scene")):
