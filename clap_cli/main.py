@@ -219,7 +219,7 @@ def rollout(
     from clap_core.tasks.env import EnvConfig, TaskEnv
     from clap_core.tasks.registry import resolve_with_reason
 
-    from clap_core.policy.registry import policy_camera_setting
+    from clap_core.policy.registry import policy_cameras
     from clap_core.sim.world import check_renderer
 
     check_seed(seed, "--seed")
@@ -235,8 +235,8 @@ def rollout(
     variation, reason = resolve_with_reason(task)
     check_decoding(decoding)
     runs = {"planner": planner, "actor": actor, "checkpoint": checkpoint}
-    image_size = policy_camera_setting(policy, runs, "image_size", image_size)
-    renderer = policy_camera_setting(policy, runs, "renderer", renderer)
+    cameras = policy_cameras(policy, runs, {"image_size": image_size, "renderer": renderer})
+    image_size, renderer = cameras["image_size"], cameras["renderer"]
     check_renderer(renderer)  # before the models load
     device = resolve_device(device)
     chosen = make_policy(policy, device=device, decoding=decoding, planner=planner, actor=actor, checkpoint=checkpoint)

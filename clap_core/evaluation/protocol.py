@@ -33,7 +33,7 @@ from ..validation import (check_at_least, check_model_servers, check_ray, check_
 from ..policy.base import Policy
 from ..planner.decoding import check_decoding
 from ..policy.registry import (ORACLE, POLICIES, check_policy_options, describe_policy, make_policy,
-                               policy_camera_setting, served_options)
+                               policy_cameras, served_options)
 from ..sim.cameras import IMAGE_SIZES, CameraConfig
 from ..sim.world import check_renderer
 from ..tasks.env import EnvConfig, process_env
@@ -95,9 +95,10 @@ class EvalConfig:
             if value is not None:
                 object.__setattr__(self, name, str(value) if str(value) == ORACLE else recorded_path(value))
         check_policy_options(self.policy, self.policy_options())
-        for setting in ("image_size", "renderer"):
-            object.__setattr__(self, setting, policy_camera_setting(self.policy, self.policy_options(), setting,
-                                                                    getattr(self, setting)))
+        cameras = policy_cameras(self.policy, self.policy_options(),
+                                 {"image_size": self.image_size, "renderer": self.renderer})
+        for setting, value in cameras.items():
+            object.__setattr__(self, setting, value)
         check_renderer(self.renderer)
         object.__setattr__(self, "device", resolve_device(self.device))
         check_decoding(self.decoding)

@@ -80,11 +80,17 @@ def trained_cameras(name: str, options: dict) -> dict[str, tuple[dict, str]]:
     return trained
 
 
-def policy_camera_setting(name: str, options: dict, setting: str, requested):
-    """The camera `setting` (image_size | renderer) to run the policy with: its models' training data's
-    (DEFAULT_CAMERAS' when unknown) when none is asked for; another than the models were trained on is refused,
-    not run silently (a renderer's pixels differ from the other's as much as another size's)."""
-    trained = {key: (cameras[setting], data_dir) for key, (cameras, data_dir) in trained_cameras(name, options).items()}
+def policy_cameras(name: str, options: dict, requested: dict) -> dict:
+    """The camera settings (image_size, renderer; `requested`: each asked for, or None) to run the policy with:
+    its models' training data's (DEFAULT_CAMERAS' when unknown) where none is asked for; another than the models
+    were trained on is refused, not run silently (a renderer's pixels differ from the other's as much as another
+    size's). The training data's meta.json are read once for both."""
+    trained = trained_cameras(name, options)
+    return {setting: _camera_setting(options, setting, wanted, trained) for setting, wanted in requested.items()}
+
+
+def _camera_setting(options: dict, setting: str, requested, cameras_by_run: dict):
+    trained = {key: (cameras[setting], data_dir) for key, (cameras, data_dir) in cameras_by_run.items()}
     words, flag = CAMERA_WORDS[setting], f"--{setting.replace('_', '-')}"
     if len({value for value, _ in trained.values()}) > 1:
         raise UsageError("the policy's models were trained on different cameras ("
